@@ -1,0 +1,105 @@
+//! `pgpe run FILE`: an experiment, written to an output folder.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use pgpe::experiment::run_experiment;
+use pgpe::output::write_experiment;
+
+use crate::config::load_experiment;
+
+/// Arguments of `pgpe run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// The experiment file (TOML).
+    file: PathBuf,
+    /// Output folder (default: results/NAME).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Override the number of runs per arm.
+    #[arg(long)]
+    runs: Option<usize>,
+    /// Override the episode budget per run.
+    #[arg(long)]
+    episodes: Option<u64>,
+    /// Override the experiment seed.
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar and no table on stdout.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// Runs the experiment and writes curves.csv, runs.csv, summary.json and the plots.
+pub fn run(args: RunArgs) -> Result<()> {
+    if args.threads == Some(0) {
+        anyhow::bail!("--threads: must be at least 1");
+    }
+    let mut cfg = load_experiment(&args.file)?;
+    if let Some(runs) = args.runs {
+        cfg.runs = runs;
+    }
+    if let Some(episodes) = args.episodes {
+        cfg.episodes = episodes;
+    }
+    if let Some(seed) = args.seed {
+        cfg.seed = seed;
+    }
+    cfg.validate()
+        .with_context(|| format!("{}", args.file.display()))?;
+    let out = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
+    // Fail on an unwritable folder before spending the compute.
+    std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()))?;
+    let bar = super::progress_bar((cfg.runs * cfg.arms.len()) as u64, args.quiet, "runs");
+    let start = Instant::now();
+    let outcome = super::with_threads(args.threads, || {
+        run_experiment(&cfg, &|p| bar.set_position(p.done as u64))
+    })?;
+    bar.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    match outcome {
+        Ok(result) => {
+            write_experiment(&out, &cfg, &result, None)?;
+            if !args.quiet {
+                println!(
+                    "{}: {} arms × {} runs × {} episodes in {wall:.1} s → {}",
+                    cfg.name,
+                    cfg.arms.len(),
+                    cfg.runs,
+                    cfg.episodes,
+                    out.display()
+                );
+                println!(
+                    "{:<28} {:>12} {:>10} {:>12}",
+                    "arm", "final mean", "½ std", "auc"
+                );
+                for curve in &result.curves {
+                    let s = curve.summary();
+                    println!(
+                        "{:<28} {:>12.2} {:>10.2} {:>12.2}",
+                        s.label,
+                        s.final_mean,
+                        0.5 * s.final_std,
+                        s.auc
+                    );
+                }
+            }
+            Ok(())
+        }
+        Err(failure) => {
+            write_experiment(&out, &cfg, &failure.partial, Some(&failure.error))?;
+            Err(anyhow::Error::new(failure.error).context(format!(
+                "{} (finished runs kept in {})",
+                args.file.display(),
+                out.display()
+            )))
+        }
+    }
+}

@@ -1,0 +1,160 @@
+//! `pgpe train`: one run of one strategy on one environment.
+//!
+//! The run is run 0 of an experiment with the given seed (same seeds, same result), with
+//! the candidates of each generation evaluated in parallel.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use indicatif::ProgressBar;
+use pgpe::eval::RayonEvaluator;
+use pgpe::experiment::run_one;
+use pgpe::train::{GenerationRecord, Observer};
+use serde_json::json;
+
+use crate::config::Experiment;
+
+/// Arguments of `pgpe train`.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Environment kind (see `pgpe list`).
+    #[arg(long, default_value = "cartpole")]
+    env: String,
+    /// Strategy kind (see `pgpe list`).
+    #[arg(long, default_value = "pgpe")]
+    strategy: String,
+    /// Episode budget.
+    #[arg(long, default_value_t = 4000)]
+    episodes: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 2010)]
+    seed: u64,
+    /// Override a setting: `KEY=VALUE` with KEY a strategy field (`learning_rate`,
+    /// `strategy.samples`), `env.FIELD`, `policy.FIELD`, or one of `init`, `window`,
+    /// `record_every`; VALUE in TOML syntax (strings may be bare). Repeatable.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    sets: Vec<String>,
+    /// Print one JSON object (final_mean, best_return, episodes, center, …) on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Worker threads for evaluating candidates (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+const TOP_LEVEL: [&str; 4] = ["init", "window", "record_every", "name"];
+
+fn parse_value(text: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_string()))
+}
+
+fn sub_table<'a>(t: &'a mut toml::Table, key: &str) -> &'a mut toml::Table {
+    t.entry(key)
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .expect("sub-tables are created as tables")
+}
+
+/// Builds the one-arm experiment that `pgpe train` runs.
+fn experiment(args: &TrainArgs) -> Result<Experiment> {
+    let mut root = toml::Table::new();
+    root.insert("name".into(), "train".into());
+    root.insert("runs".into(), 1.into());
+    root.insert("seed".into(), toml::Value::Integer(args.seed.try_into()?));
+    root.insert(
+        "episodes".into(),
+        toml::Value::Integer(args.episodes.try_into()?),
+    );
+    sub_table(&mut root, "env").insert("kind".into(), args.env.clone().into());
+    let mut strategy = toml::Table::new();
+    strategy.insert("kind".into(), args.strategy.clone().into());
+    for set in &args.sets {
+        let (key, value) = set
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--set {set:?}: expected KEY=VALUE"))?;
+        let (key, value) = (key.trim(), parse_value(value.trim()));
+        if let Some(field) = key.strip_prefix("env.") {
+            sub_table(&mut root, "env").insert(field.into(), value);
+        } else if let Some(field) = key.strip_prefix("policy.") {
+            sub_table(&mut root, "policy").insert(field.into(), value);
+        } else if TOP_LEVEL.contains(&key) {
+            root.insert(key.into(), value);
+        } else {
+            let field = key.strip_prefix("strategy.").unwrap_or(key);
+            if field.is_empty() {
+                bail!("--set {set:?}: empty key");
+            }
+            strategy.insert(field.into(), value);
+        }
+    }
+    let mut arm = toml::Table::new();
+    arm.insert("label".into(), args.strategy.clone().into());
+    arm.insert("strategy".into(), strategy.into());
+    root.insert("arms".into(), toml::Value::Array(vec![arm.into()]));
+    let cfg: Experiment = root
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
+        .context("--env/--strategy/--set")?;
+    cfg.validate().context("--env/--strategy/--set")?;
+    Ok(cfg)
+}
+
+struct Bar(ProgressBar);
+
+impl Observer for Bar {
+    fn on_generation(&mut self, record: &GenerationRecord<'_>) {
+        self.0.set_position(record.episodes);
+    }
+}
+
+/// Trains and prints the result.
+pub fn run(args: TrainArgs) -> Result<()> {
+    let cfg = experiment(&args)?;
+    let mut evaluator = RayonEvaluator::new(Arc::new(cfg.env.clone()), cfg.policy.clone());
+    let mut bar = Bar(super::progress_bar(
+        cfg.episodes,
+        args.quiet || args.json,
+        "episodes",
+    ));
+    let start = Instant::now();
+    let history = super::with_threads(args.threads, || {
+        run_one(&cfg, 0, 0, &mut evaluator, &mut bar)
+    })??;
+    bar.0.finish_and_clear();
+    let wall = start.elapsed().as_secs_f64();
+    if args.json {
+        let out = json!({
+            "env": args.env,
+            "strategy": args.strategy,
+            "seed": cfg.seed,
+            "episodes": history.episodes,
+            "final_mean": history.final_value(),
+            "best_return": history.best_return,
+            "center": history.final_center,
+            "window": cfg.window,
+            "wall_s": wall,
+            "config": cfg,
+        });
+        println!("{out}");
+    } else {
+        println!(
+            "{} on {}: {} episodes in {wall:.2} s; mean return of the last {} episodes {:.3}, best {:.3}",
+            args.strategy,
+            args.env,
+            history.episodes,
+            cfg.window,
+            history.final_value(),
+            history.best_return
+        );
+        println!("center = {:?}", history.final_center);
+    }
+    Ok(())
+}

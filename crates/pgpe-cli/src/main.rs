@@ -1,0 +1,55 @@
+//! `pgpe`: run the paper's experiments, train one controller, list the defaults, re-plot.
+//!
+//! The binary holds no logic of its own: it parses arguments, loads files with one-line
+//! errors and calls the `pgpe` library. Every error prints one line on stderr and exits
+//! with code 2.
+
+mod cmd;
+mod config;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Parameter-exploring Policy Gradients (Sehnke et al. 2010).
+#[derive(Parser, Debug)]
+#[command(name = "pgpe", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run an experiment file (arms × runs × episodes) and write curves, tables and plots.
+    Run(cmd::run::RunArgs),
+    /// Train one controller (one run) and print its result.
+    Train(cmd::train::TrainArgs),
+    /// List environments, controllers and strategies with their defaults, as TOML.
+    List,
+    /// Re-draw curves.svg and curves.png of an output folder from its curves.csv.
+    Plot {
+        /// An output folder of `pgpe run`.
+        dir: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run(args) => cmd::run::run(args),
+        Command::Train(args) => cmd::train::run(args),
+        Command::List => cmd::list::run(),
+        Command::Plot { dir } => cmd::plot::run(&dir),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // `{:#}` joins the context chain on one line.
+            let msg = format!("{e:#}").replace('\n', " ");
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+    }
+}

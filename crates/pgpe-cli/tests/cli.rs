@@ -1,0 +1,290 @@
+//! The `pgpe` binary end to end: the smoke experiment, train, list, plot, and every kind
+//! of bad input (one line on stderr naming the field or path, exit code 2, no panic).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn pgpe(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_pgpe"))
+        .args(args)
+        .current_dir(repo_root())
+        .output()
+        .expect("run pgpe")
+}
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn smoke() -> String {
+    repo_root()
+        .join("experiments/smoke.toml")
+        .display()
+        .to_string()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Asserts a clean failure: exit 2, one line on stderr mentioning `needle`.
+fn assert_bad(o: &Output, needle: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains(needle), "{needle:?} not in {err}");
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn smoke_experiment_writes_every_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("smoke");
+    let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "curves.csv",
+        "runs.csv",
+        "summary.json",
+        "curves.svg",
+        "curves.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();
+    assert!(curves.starts_with("arm,episode,mean,std,runs\n"));
+    // 2 arms × 10 grid points
+    assert_eq!(curves.lines().count(), 1 + 2 * 10);
+    assert!(curves.contains("PGPE (SyS),200,"));
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 1 + 2 * 3 * 10);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let arms = summary["arms"].as_array().unwrap();
+    assert_eq!(arms.len(), 2);
+    assert_eq!(arms[0]["label"], "PGPE (SyS)");
+    for key in ["final_mean", "final_std", "auc"] {
+        assert!(arms[0][key].is_f64(), "{key}");
+    }
+    assert_eq!(summary["run_seeds"].as_array().unwrap().len(), 3);
+    assert_eq!(summary["config"]["env"]["kind"], "cartpole");
+
+    // pgpe plot re-draws from the CSV
+    std::fs::remove_file(out.join("curves.png")).unwrap();
+    let o = pgpe(&["plot", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("curves.png").is_file());
+}
+
+#[test]
+fn thread_count_does_not_change_results() {
+    let tmp = tempfile::tempdir().unwrap();
+    let read = |threads: &str| {
+        let out = tmp.path().join(threads);
+        let o = pgpe(&[
+            "run",
+            &smoke(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read_to_string(out.join("runs.csv")).unwrap()
+    };
+    assert_eq!(read("1"), read("2"));
+}
+
+#[test]
+fn overrides_change_the_shape() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    let o = pgpe(&[
+        "run",
+        &smoke(),
+        "--out",
+        out.to_str().unwrap(),
+        "--runs",
+        "2",
+        "--episodes",
+        "100",
+        "--seed",
+        "5",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 1 + 2 * 2 * 5);
+}
+
+#[test]
+fn train_json_reports_the_run() {
+    let o = pgpe(&[
+        "train",
+        "--env",
+        "cartpole",
+        "--strategy",
+        "pgpe",
+        "--episodes",
+        "200",
+        "--seed",
+        "3",
+        "--set",
+        "samples=4",
+        "--set",
+        "env.force_max=12",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["episodes"], 200);
+    assert!(v["final_mean"].is_f64());
+    assert!(v["best_return"].as_f64().unwrap() >= v["final_mean"].as_f64().unwrap());
+    assert_eq!(v["center"].as_array().unwrap().len(), 4);
+    assert_eq!(v["config"]["arms"][0]["strategy"]["samples"], 4);
+    assert_eq!(v["config"]["env"]["force_max"], 12.0);
+}
+
+#[test]
+fn list_prints_every_default_as_toml() {
+    let o = pgpe(&["list"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t: toml::Table = toml::from_str(&String::from_utf8_lossy(&o.stdout)).unwrap();
+    assert_eq!(t["strategy"]["pgpe"]["learning_rate"].as_float(), Some(0.2));
+    assert_eq!(t["strategy"]["pgpe"]["sigma_init"].as_float(), Some(2.0));
+    assert_eq!(t["env"]["cartpole"]["max_steps"].as_integer(), Some(200));
+    assert!(t["policy"].get("jordan").is_some());
+}
+
+#[test]
+fn bad_experiment_files_fail_in_one_line_naming_the_field() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = std::fs::read_to_string(repo_root().join("experiments/smoke.toml")).unwrap();
+    let cases: Vec<(&str, String, &str)> = vec![
+        ("unknown_top.toml", format!("{base}\nbogus = 1\n"), "bogus"),
+        (
+            "unknown_strategy_key.toml",
+            base.replace(
+                "strategy = { kind = \"pgpe\" }",
+                "strategy = { kind = \"pgpe\", lerning_rate = 0.1 }",
+            ),
+            "lerning_rate",
+        ),
+        (
+            "wrong_type.toml",
+            base.replace("runs = 3", "runs = \"three\""),
+            "runs",
+        ),
+        (
+            "zero_runs.toml",
+            base.replace("runs = 3", "runs = 0"),
+            "runs",
+        ),
+        (
+            "negative_rate.toml",
+            base.replace(
+                "strategy = { kind = \"pgpe\" }",
+                "strategy = { kind = \"pgpe\", learning_rate = -0.2 }",
+            ),
+            "learning_rate",
+        ),
+        (
+            "nan_rate.toml",
+            base.replace(
+                "strategy = { kind = \"pgpe\" }",
+                "strategy = { kind = \"pgpe\", sigma_learning_rate = nan }",
+            ),
+            "sigma_learning_rate",
+        ),
+        (
+            "odd_samples.toml",
+            base.replace(
+                "strategy = { kind = \"pgpe\" }",
+                "strategy = { kind = \"pgpe\", samples = 3 }",
+            ),
+            "samples",
+        ),
+        (
+            "unknown_env_key.toml",
+            base.replace(
+                "env = { kind = \"cartpole\" }",
+                "env = { kind = \"cartpole\", forse_max = 3 }",
+            ),
+            "forse_max",
+        ),
+        (
+            "bad_force.toml",
+            base.replace(
+                "env = { kind = \"cartpole\" }",
+                "env = { kind = \"cartpole\", force_max = 0 }",
+            ),
+            "force_max",
+        ),
+        (
+            "zero_episodes.toml",
+            base.replace("episodes = 200", "episodes = 0"),
+            "episodes",
+        ),
+        ("syntax.toml", format!("{base}\n[[arms]\n"), "syntax.toml:"),
+    ];
+    for (name, text, needle) in cases {
+        let file = write(tmp.path(), name, &text);
+        let out = tmp.path().join(format!("out-{name}"));
+        let o = pgpe(&["run", &file, "--out", out.to_str().unwrap(), "--quiet"]);
+        assert_bad(&o, needle);
+        assert!(
+            stderr(&o).contains(name) || needle.contains(name),
+            "{name}: {}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
+fn missing_file_and_unwritable_folder() {
+    let o = pgpe(&["run", "no/such/file.toml"]);
+    assert_bad(&o, "no/such/file.toml");
+    let tmp = tempfile::tempdir().unwrap();
+    let blocker = write(tmp.path(), "plain-file", "x");
+    let out = format!("{blocker}/sub");
+    let o = pgpe(&["run", &smoke(), "--out", &out, "--quiet"]);
+    assert_bad(&o, &out);
+    let o = pgpe(&["plot", tmp.path().join("nothing").to_str().unwrap()]);
+    assert_bad(&o, "curves.csv");
+}
+
+#[test]
+fn bad_train_settings() {
+    assert_bad(
+        &pgpe(&["train", "--env", "nowhere", "--episodes", "10"]),
+        "nowhere",
+    );
+    assert_bad(
+        &pgpe(&["train", "--strategy", "magic", "--episodes", "10"]),
+        "magic",
+    );
+    assert_bad(
+        &pgpe(&["train", "--set", "learning_rate=0", "--episodes", "10"]),
+        "learning_rate",
+    );
+    assert_bad(
+        &pgpe(&["train", "--set", "nonsense", "--episodes", "10"]),
+        "nonsense",
+    );
+    assert_bad(
+        &pgpe(&["train", "--set", "env.max_steps=0", "--episodes", "10"]),
+        "max_steps",
+    );
+    assert_bad(&pgpe(&["train", "--episodes", "0"]), "episodes");
+    assert_bad(
+        &pgpe(&["run", &smoke(), "--threads", "0", "--quiet"]),
+        "threads",
+    );
+}

@@ -1,0 +1,179 @@
+//! # Environment configuration
+//!
+//! [`EnvConfig`] names one benchmark and holds its configuration. In TOML it is a table
+//! with a `kind` tag and the task's fields beside it:
+//!
+//! ```toml
+//! env = { kind = "cartpole", max_steps = 200, dynamics = "pybrain2008" }
+//! ```
+//!
+//! Unknown fields are rejected (each task config is `deny_unknown_fields`; serde keeps
+//! that inside an internally tagged enum, as a test checks).
+
+use serde::{Deserialize, Serialize};
+
+use crate::cartpole::{CartPole, CartPoleConfig, Dynamics};
+
+/// One benchmark environment and its configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum EnvConfig {
+    /// Extended pole balancing (paper Section 3.1), see [`crate::cartpole`].
+    Cartpole(CartPoleConfig),
+}
+
+impl Default for EnvConfig {
+    /// The cart-pole with its defaults.
+    fn default() -> Self {
+        EnvConfig::Cartpole(CartPoleConfig::default())
+    }
+}
+
+/// One default configuration per kind, in a fixed order: the registry behind `pgpe list`
+/// and the conformance tests.
+pub fn all_defaults() -> Vec<EnvConfig> {
+    vec![EnvConfig::Cartpole(CartPoleConfig::default())]
+}
+
+impl pgpe::env::MakeEnv for EnvConfig {
+    /// # Panics
+    ///
+    /// If the configuration does not [validate](pgpe::env::MakeEnv::validate); the
+    /// experiment runner validates before it makes environments.
+    fn make(&self) -> Box<dyn pgpe::env::Env> {
+        match self {
+            EnvConfig::Cartpole(c) => Box::new(
+                CartPole::new(c.clone())
+                    .unwrap_or_else(|e| panic!("invalid cart-pole configuration: {e}")),
+            ),
+        }
+    }
+
+    /// `cartpole`, or `cartpole-pybrain2008` for the historical plant.
+    fn label(&self) -> String {
+        match self {
+            EnvConfig::Cartpole(c) => match c.dynamics {
+                Dynamics::Correct => "cartpole".into(),
+                Dynamics::Pybrain2008 => "cartpole-pybrain2008".into(),
+            },
+        }
+    }
+
+    fn validate(&self) -> pgpe::Result<()> {
+        match self {
+            EnvConfig::Cartpole(c) => c.validate(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use pgpe::env::MakeEnv;
+
+    /// The shape experiment files use: the env config as a field of a larger table.
+    #[derive(Debug, Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct File {
+        env: EnvConfig,
+    }
+
+    fn parse(text: &str) -> Result<EnvConfig, String> {
+        toml::from_str::<File>(text)
+            .map(|f| f.env)
+            .map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn kind_tag_and_defaults() {
+        assert_eq!(
+            parse("env = { kind = \"cartpole\" }"),
+            Ok(EnvConfig::default())
+        );
+        assert_eq!(
+            parse("env = { kind = \"cartpole\", max_steps = 1000, dynamics = \"pybrain2008\" }"),
+            Ok(EnvConfig::Cartpole(CartPoleConfig {
+                max_steps: 1000,
+                dynamics: Dynamics::Pybrain2008,
+                ..CartPoleConfig::default()
+            }))
+        );
+        let table = "[env]\nkind = \"cartpole\"\nforce_max = 50.0\nrandom_start = false\n";
+        assert_eq!(
+            parse(table),
+            Ok(EnvConfig::Cartpole(CartPoleConfig {
+                force_max: 50.0,
+                random_start: false,
+                ..CartPoleConfig::default()
+            }))
+        );
+    }
+
+    #[test]
+    fn unknown_field_is_rejected_and_named() {
+        let err = parse("env = { kind = \"cartpole\", foo = 1 }").unwrap_err();
+        assert!(err.contains("unknown field `foo`"), "{err}");
+        let err = parse("[env]\nkind = \"cartpole\"\nmax_step = 10\n").unwrap_err();
+        assert!(err.contains("unknown field `max_step`"), "{err}");
+    }
+
+    #[test]
+    fn unknown_or_missing_kind_is_rejected() {
+        let err = parse("env = { kind = \"cart_pole\" }").unwrap_err();
+        assert!(
+            err.contains("cart_pole") && err.contains("cartpole"),
+            "{err}"
+        );
+        let err = parse("env = { max_steps = 10 }").unwrap_err();
+        assert!(err.contains("kind"), "{err}");
+    }
+
+    #[test]
+    fn toml_round_trip_of_every_default() {
+        for config in all_defaults() {
+            let text = toml::to_string(&config).unwrap();
+            assert!(text.starts_with("kind = "), "{text}");
+            assert_eq!(
+                toml::from_str::<EnvConfig>(&text).unwrap(),
+                config,
+                "{text}"
+            );
+        }
+    }
+
+    #[test]
+    fn make_label_validate() {
+        let kinds: Vec<String> = all_defaults().iter().map(MakeEnv::label).collect();
+        assert_eq!(kinds, ["cartpole"]);
+        assert_eq!(EnvConfig::default().make().max_steps(), 200);
+        let old = EnvConfig::Cartpole(CartPoleConfig {
+            dynamics: Dynamics::Pybrain2008,
+            ..CartPoleConfig::default()
+        });
+        assert_eq!(old.label(), "cartpole-pybrain2008");
+        let bad = EnvConfig::Cartpole(CartPoleConfig {
+            max_steps: 0,
+            ..CartPoleConfig::default()
+        });
+        assert!(matches!(
+            bad.validate(),
+            Err(pgpe::Error::InvalidConfig { field, .. }) if field == "env.max_steps"
+        ));
+    }
+
+    #[test]
+    #[should_panic(expected = "invalid cart-pole configuration")]
+    fn make_panics_on_invalid_config() {
+        EnvConfig::Cartpole(CartPoleConfig {
+            substeps: 0,
+            ..CartPoleConfig::default()
+        })
+        .make();
+    }
+
+    #[test]
+    fn send_sync() {
+        fn send_sync_clone<T: Send + Sync + Clone>() {}
+        send_sync_clone::<EnvConfig>();
+    }
+}

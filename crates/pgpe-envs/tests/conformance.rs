@@ -1,0 +1,55 @@
+//! Every environment kind passes the conformance checks of `pgpe_envs::testing`.
+
+use pgpe::env::MakeEnv;
+use pgpe_envs::testing::{Actions, check_env, run_episode};
+use pgpe_envs::{CartPoleConfig, Dynamics, EnvConfig, all_defaults};
+
+/// Episodes per action source in each check.
+const EPISODES: u64 = 20;
+
+#[test]
+fn every_default_conforms() {
+    let defaults = all_defaults();
+    assert!(!defaults.is_empty());
+    for config in &defaults {
+        check_env(config, EPISODES);
+    }
+}
+
+#[test]
+fn cartpole_variants_conform() {
+    let variants = [
+        CartPoleConfig {
+            dynamics: Dynamics::Pybrain2008,
+            ..CartPoleConfig::default()
+        },
+        CartPoleConfig {
+            random_start: false,
+            force_max: 50.0,
+            substeps: 4,
+            ..CartPoleConfig::default()
+        },
+    ];
+    for config in variants {
+        check_env(&EnvConfig::Cartpole(config), EPISODES);
+    }
+}
+
+/// Short episodes exercise truncation (the checks' action sources rarely balance for
+/// 200 steps): the pole cannot fall within 3 steps, so every episode is truncated.
+#[test]
+fn short_cartpole_episodes_are_truncated() {
+    let config = EnvConfig::Cartpole(CartPoleConfig {
+        max_steps: 3,
+        ..CartPoleConfig::default()
+    });
+    check_env(&config, EPISODES);
+    let mut env = config.make();
+    for seed in 0..EPISODES {
+        let ep = run_episode(env.as_mut(), Some(seed), Actions::Uniform(seed));
+        assert_eq!(ep.transitions.len(), 3);
+        let last = ep.transitions[2];
+        assert!(last.truncated && !last.terminated);
+        assert!(ep.transitions[..2].iter().all(|t| !t.done()));
+    }
+}

@@ -1,0 +1,482 @@
+//! `curves.csv` and `runs.csv`: writing, and reading `curves.csv` back.
+//!
+//! The dialect is RFC 4180 with `\n` line ends: a field is quoted only when it contains a
+//! comma, a quote or a line break, and quotes inside are doubled. Floats use Rust's `{}`
+//! (shortest round-trip representation; `NaN`, `inf`, `-inf` for non-finite values), so
+//! reading a file back gives bitwise-equal numbers.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::write_file;
+use crate::experiment::{Curve, RunResult};
+use crate::{Error, Result};
+
+/// Header line of `curves.csv`.
+const CURVES_HEADER: [&str; 5] = ["arm", "episode", "mean", "std", "runs"];
+/// Header line of `runs.csv`.
+const RUNS_HEADER: [&str; 5] = ["arm", "run", "seed", "episode", "value"];
+
+/// `field`, quoted if it contains a comma, a quote or a line break.
+pub(crate) fn quote(field: &str) -> Cow<'_, str> {
+    if field.contains([',', '"', '\n', '\r']) {
+        Cow::Owned(format!("\"{}\"", field.replace('"', "\"\"")))
+    } else {
+        Cow::Borrowed(field)
+    }
+}
+
+/// The text of `curves.csv` for `curves`.
+pub(crate) fn curves_text(curves: &[Curve]) -> String {
+    let mut out = CURVES_HEADER.join(",");
+    out.push('\n');
+    for c in curves {
+        let label = quote(&c.label);
+        for ((episode, mean), std) in c.episodes.iter().zip(&c.mean).zip(&c.std) {
+            let _ = writeln!(out, "{label},{episode},{mean},{std},{}", c.runs);
+        }
+    }
+    out
+}
+
+/// The text of `runs.csv`: rows ordered by arm, run, episode.
+pub(crate) fn runs_text(labels: &[String], runs: &[RunResult]) -> String {
+    let mut order: Vec<&RunResult> = runs.iter().collect();
+    order.sort_by_key(|r| (r.arm, r.history.run));
+    let mut out = RUNS_HEADER.join(",");
+    out.push('\n');
+    for r in order {
+        let label = match labels.get(r.arm) {
+            Some(l) => quote(l),
+            None => Cow::Owned(r.arm.to_string()),
+        };
+        let h = &r.history;
+        for (episode, value) in h.grid.iter().zip(&h.values) {
+            let _ = writeln!(out, "{label},{},{},{episode},{value}", h.run, h.seed);
+        }
+    }
+    out
+}
+
+/// Writes `curves.csv` (header `arm,episode,mean,std,runs`, one row per arm × grid
+/// point) to `path`. An arm whose curve has no points has no rows.
+pub fn write_curves_csv(path: &Path, curves: &[Curve]) -> Result<()> {
+    write_file(path, &curves_text(curves))
+}
+
+/// Writes `runs.csv` (header `arm,run,seed,episode,value`, one row per arm × run × grid
+/// point, ordered by arm, run, episode) to `path`; `labels[arm]` names each run's arm.
+pub fn write_runs_csv(path: &Path, labels: &[String], runs: &[RunResult]) -> Result<()> {
+    write_file(path, &runs_text(labels, runs))
+}
+
+/// Reads a `curves.csv` back: one [`Curve`] per arm, in order of first appearance, with
+/// the rows of each arm in file order. Malformed files give [`Error::Parse`] whose
+/// message starts with the line number (`line 4: mean: invalid number "x"`).
+pub fn read_curves(path: &Path) -> Result<Vec<Curve>> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_curves(&text).map_err(|message| Error::Parse {
+        path: path.to_path_buf(),
+        message,
+    })
+}
+
+/// Parses the text of a `curves.csv`; the error is a one-line message with the line
+/// number.
+pub(crate) fn parse_curves(text: &str) -> std::result::Result<Vec<Curve>, String> {
+    let mut records = Records::new(text);
+    let (_, header) = records.next().transpose()?.ok_or_else(|| {
+        format!(
+            "line 1: empty file, expected header `{}`",
+            CURVES_HEADER.join(",")
+        )
+    })?;
+    if header != CURVES_HEADER {
+        return Err(format!(
+            "line 1: expected header `{}`, found {:?}",
+            CURVES_HEADER.join(","),
+            header.join(",")
+        ));
+    }
+    let mut curves: Vec<Curve> = Vec::new();
+    let mut index: HashMap<String, usize> = HashMap::new();
+    for record in records {
+        let (line, fields) = record?;
+        let [label, episode, mean, std, runs]: [String; 5] =
+            fields.try_into().map_err(|f: Vec<String>| {
+                format!("line {line}: expected 5 fields, found {}", f.len())
+            })?;
+        let episode: u64 = parse_field(line, "episode", &episode)?;
+        let mean: f64 = parse_field(line, "mean", &mean)?;
+        let std: f64 = parse_field(line, "std", &std)?;
+        let runs: usize = parse_field(line, "runs", &runs)?;
+        let i = match index.get(&label) {
+            Some(&i) => i,
+            None => {
+                index.insert(label.clone(), curves.len());
+                curves.push(Curve {
+                    label,
+                    episodes: Vec::new(),
+                    mean: Vec::new(),
+                    std: Vec::new(),
+                    runs,
+                });
+                curves.len() - 1
+            }
+        };
+        let c = &mut curves[i];
+        if c.runs != runs {
+            return Err(format!(
+                "line {line}: arm {:?} has runs {runs} here but {} earlier",
+                c.label, c.runs
+            ));
+        }
+        if let Some(&last) = c.episodes.last() {
+            if episode <= last {
+                return Err(format!(
+                    "line {line}: arm {:?}: episode {episode} does not come after {last}",
+                    c.label
+                ));
+            }
+        }
+        c.episodes.push(episode);
+        c.mean.push(mean);
+        c.std.push(std);
+    }
+    Ok(curves)
+}
+
+/// Parses one field, naming the line and the column on failure.
+fn parse_field<T: std::str::FromStr>(
+    line: usize,
+    column: &str,
+    text: &str,
+) -> std::result::Result<T, String> {
+    text.parse().map_err(|_| {
+        let kind = if column == "episode" || column == "runs" {
+            "integer"
+        } else {
+            "number"
+        };
+        format!("line {line}: {column}: invalid {kind} {text:?}")
+    })
+}
+
+/// Iterator over the records of a CSV text: `(line of the record's start, fields)`.
+/// Blank lines are skipped.
+struct Records<'a> {
+    chars: std::iter::Peekable<std::str::Chars<'a>>,
+    line: usize,
+    failed: bool,
+}
+
+impl<'a> Records<'a> {
+    fn new(text: &'a str) -> Self {
+        Records {
+            chars: text.chars().peekable(),
+            line: 1,
+            failed: false,
+        }
+    }
+
+    /// Consumes a line end (`\n` or `\r\n`) if one comes next.
+    fn eat_line_end(&mut self) -> bool {
+        match self.chars.peek() {
+            Some('\n') => {
+                self.chars.next();
+                self.line += 1;
+                true
+            }
+            Some('\r') => {
+                self.chars.next();
+                if self.chars.peek() == Some(&'\n') {
+                    self.chars.next();
+                }
+                self.line += 1;
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// Reads one record; the iterator is at the start of a non-empty line.
+    fn record(&mut self) -> std::result::Result<Vec<String>, String> {
+        let start = self.line;
+        let mut fields = Vec::new();
+        loop {
+            let mut field = String::new();
+            if self.chars.peek() == Some(&'"') {
+                self.chars.next();
+                loop {
+                    match self.chars.next() {
+                        None => {
+                            return Err(format!(
+                                "line {start}: quoted field not closed before the end of the file"
+                            ));
+                        }
+                        Some('"') if self.chars.peek() == Some(&'"') => {
+                            self.chars.next();
+                            field.push('"');
+                        }
+                        Some('"') => break,
+                        Some(c) => {
+                            if c == '\n' {
+                                self.line += 1;
+                            }
+                            field.push(c);
+                        }
+                    }
+                }
+                match self.chars.peek() {
+                    None | Some(',' | '\n' | '\r') => {}
+                    Some(c) => {
+                        return Err(format!(
+                            "line {}: unexpected {c:?} after a closing quote",
+                            self.line
+                        ));
+                    }
+                }
+            } else {
+                while let Some(&c) = self.chars.peek() {
+                    match c {
+                        ',' | '\n' | '\r' => break,
+                        '"' => {
+                            return Err(format!(
+                                "line {}: quote inside an unquoted field",
+                                self.line
+                            ));
+                        }
+                        _ => {
+                            field.push(c);
+                            self.chars.next();
+                        }
+                    }
+                }
+            }
+            fields.push(field);
+            if self.chars.peek() == Some(&',') {
+                self.chars.next();
+            } else {
+                self.eat_line_end();
+                return Ok(fields);
+            }
+        }
+    }
+}
+
+impl Iterator for Records<'_> {
+    type Item = std::result::Result<(usize, Vec<String>), String>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.failed {
+            return None;
+        }
+        while self.eat_line_end() {}
+        self.chars.peek()?;
+        let line = self.line;
+        let record = self.record();
+        self.failed = record.is_err();
+        Some(record.map(|fields| (line, fields)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn curve(label: &str, mean: Vec<f64>, std: Vec<f64>) -> Curve {
+        Curve {
+            label: label.into(),
+            episodes: (1..=mean.len() as u64).map(|k| 20 * k).collect(),
+            mean,
+            std,
+            runs: 3,
+        }
+    }
+
+    #[test]
+    fn quoting_only_when_needed() {
+        assert_eq!(quote("PGPE (SyS)"), "PGPE (SyS)");
+        assert_eq!(quote(" spaced "), " spaced ");
+        assert_eq!(quote("a,b"), "\"a,b\"");
+        assert_eq!(quote("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(quote("two\nlines"), "\"two\nlines\"");
+        assert_eq!(quote("cr\r"), "\"cr\r\"");
+    }
+
+    #[test]
+    fn header_and_rows() {
+        let text = curves_text(&[curve("x,y", vec![1.5, -0.25], vec![0.0, 2.0])]);
+        assert_eq!(
+            text,
+            "arm,episode,mean,std,runs\n\"x,y\",20,1.5,0,3\n\"x,y\",40,-0.25,2,3\n"
+        );
+    }
+
+    #[test]
+    fn round_trip_is_bitwise() {
+        let tricky = vec![
+            0.1 + 0.2,
+            -1.0 / 3.0,
+            1e-300,
+            f64::MAX,
+            -0.0,
+            5e-324,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            123456789.123456789,
+        ];
+        let std: Vec<f64> = tricky.iter().map(|x| x.abs() * 0.7).collect();
+        let curves = vec![
+            curve("PGPE (SyS)", tricky.clone(), std.clone()),
+            curve("with \"quotes\", commas\nand lines", std, tricky),
+            curve("lonely", vec![f64::NAN], vec![f64::NAN]),
+        ];
+        let back = parse_curves(&curves_text(&curves)).unwrap();
+        assert_eq!(back.len(), curves.len());
+        for (a, b) in curves.iter().zip(&back) {
+            assert_eq!(a.label, b.label);
+            assert_eq!(a.episodes, b.episodes);
+            assert_eq!(a.runs, b.runs);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            if a.label == "lonely" {
+                assert!(b.mean[0].is_nan() && b.std[0].is_nan());
+            } else {
+                assert_eq!(bits(&a.mean), bits(&b.mean));
+                assert_eq!(bits(&a.std), bits(&b.std));
+            }
+        }
+    }
+
+    #[test]
+    fn file_round_trip_and_crlf() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("curves.csv");
+        let curves = vec![
+            curve("a", vec![1.0, 2.0], vec![0.5, 0.25]),
+            curve("b", vec![3.0], vec![0.0]),
+        ];
+        write_curves_csv(&path, &curves).unwrap();
+        assert_eq!(read_curves(&path).unwrap(), curves);
+        let crlf = std::fs::read_to_string(&path)
+            .unwrap()
+            .replace('\n', "\r\n");
+        assert_eq!(parse_curves(&crlf).unwrap(), curves);
+    }
+
+    #[test]
+    fn rows_group_by_first_appearance() {
+        let text = "arm,episode,mean,std,runs\nb,10,1,0,2\na,10,2,0,2\nb,20,3,0,2\n\n";
+        let curves = parse_curves(text).unwrap();
+        assert_eq!(curves.len(), 2);
+        assert_eq!(curves[0].label, "b");
+        assert_eq!(curves[0].episodes, vec![10, 20]);
+        assert_eq!(curves[0].mean, vec![1.0, 3.0]);
+        assert_eq!(curves[1].label, "a");
+        assert_eq!(parse_curves("arm,episode,mean,std,runs\n").unwrap(), vec![]);
+    }
+
+    #[test]
+    fn malformed_files_name_the_line() {
+        let h = "arm,episode,mean,std,runs\n";
+        let cases = [
+            ("", "line 1: empty file"),
+            ("arm,mean\n", "line 1: expected header"),
+            (
+                &format!("{h}a,10,1,0,2\na,20,1,0\n") as &str,
+                "line 3: expected 5 fields, found 4",
+            ),
+            (
+                &format!("{h}a,ten,1,0,2\n"),
+                "line 2: episode: invalid integer \"ten\"",
+            ),
+            (
+                &format!("{h}a,10,x,0,2\n"),
+                "line 2: mean: invalid number \"x\"",
+            ),
+            (
+                &format!("{h}a,10,1,0,-2\n"),
+                "line 2: runs: invalid integer \"-2\"",
+            ),
+            (
+                &format!("{h}\"a\nb\",10,1,0,2\nc,10,1,y,2\n"),
+                "line 4: std",
+            ),
+            (
+                &format!("{h}\"open,10,1,0,2\n"),
+                "line 2: quoted field not closed",
+            ),
+            (
+                &format!("{h}\"a\"x,10,1,0,2\n"),
+                "line 2: unexpected 'x' after a closing quote",
+            ),
+            (
+                &format!("{h}a\"b,10,1,0,2\n"),
+                "line 2: quote inside an unquoted field",
+            ),
+            (
+                &format!("{h}a,10,1,0,2\na,10,1,0,2\n"),
+                "line 3: arm \"a\": episode 10 does not come after 10",
+            ),
+            (
+                &format!("{h}a,10,1,0,2\na,20,1,0,3\n"),
+                "line 3: arm \"a\" has runs 3 here but 2 earlier",
+            ),
+        ];
+        for (text, want) in cases {
+            let err = parse_curves(text).unwrap_err();
+            assert!(
+                err.starts_with(want),
+                "{text:?}: got {err:?}, want {want:?}"
+            );
+            assert!(!err.contains('\n'), "multi-line message {err:?}");
+        }
+    }
+
+    #[test]
+    fn read_errors_are_typed() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("curves.csv");
+        std::fs::write(&path, "arm,episode,mean,std,runs\na,1,2\n").unwrap();
+        match read_curves(&path).unwrap_err() {
+            Error::Parse { path: p, message } => {
+                assert_eq!(p, path);
+                assert!(message.starts_with("line 2:"), "{message}");
+            }
+            other => panic!("expected Error::Parse, got {other:?}"),
+        }
+        let missing = dir.path().join("missing.csv");
+        match read_curves(&missing).unwrap_err() {
+            Error::Io { path: p, .. } => assert_eq!(p, missing),
+            other => panic!("expected Error::Io, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn runs_rows_are_ordered() {
+        use crate::train::RunHistory;
+        let run = |arm, run, seed| RunResult {
+            arm,
+            history: RunHistory {
+                run,
+                seed,
+                grid: vec![10, 20],
+                values: vec![-1.5, f64::NAN],
+                best_return: 0.0,
+                episodes: 20,
+                final_center: vec![],
+            },
+        };
+        let labels = vec!["p,q".to_string(), "r".to_string()];
+        let text = runs_text(&labels, &[run(1, 0, 5), run(0, 1, 4), run(0, 0, 3)]);
+        assert_eq!(
+            text,
+            "arm,run,seed,episode,value\n\
+             \"p,q\",0,3,10,-1.5\n\"p,q\",0,3,20,NaN\n\
+             \"p,q\",1,4,10,-1.5\n\"p,q\",1,4,20,NaN\n\
+             r,0,5,10,-1.5\nr,0,5,20,NaN\n"
+        );
+    }
+}

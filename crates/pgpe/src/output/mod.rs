@@ -1,0 +1,183 @@
+//! # Output files of an experiment
+//!
+//! [`write_experiment`] puts everything an experiment produced into one folder:
+//!
+//! | file | contents |
+//! |---|---|
+//! | `curves.csv` | `arm,episode,mean,std,runs`: one row per arm × grid point |
+//! | `runs.csv` | `arm,run,seed,episode,value`: one row per arm × run × grid point |
+//! | `summary.json` | name, resolved config, seeds, per-arm final mean/std, AUC, best return, error |
+//! | `curves.svg`, `curves.png` | mean ± ½ std per arm, the paper's figure style (feature `plot`) |
+//!
+//! Floats are written with Rust's `{}` (the shortest representation that reads back bit
+//! for bit), so [`read_curves`] recovers exactly the curves that were written; `pgpe plot
+//! DIR` uses it to redraw the figures. Non-finite numbers appear as `NaN`/`inf` in CSV and
+//! as `null` in JSON. Existing files other than these five are never touched.
+
+mod csv;
+mod json;
+#[cfg(feature = "plot")]
+mod plot;
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::experiment::{ExperimentConfig, ExperimentResult};
+use crate::{Error, Result};
+
+pub use csv::{read_curves, write_curves_csv, write_runs_csv};
+pub use json::{Summary, SummaryArm, write_summary_json};
+#[cfg(feature = "plot")]
+pub use plot::{DEFAULT_Y_LABEL, X_LABEL, plot_curves, plot_curves_with};
+
+/// File name of the aggregated curves.
+pub const CURVES_CSV: &str = "curves.csv";
+/// File name of the per-run curves.
+pub const RUNS_CSV: &str = "runs.csv";
+/// File name of the summary.
+pub const SUMMARY_JSON: &str = "summary.json";
+/// File name of the vector figure.
+pub const CURVES_SVG: &str = "curves.svg";
+/// File name of the raster figure.
+pub const CURVES_PNG: &str = "curves.png";
+
+/// Writes the output files of an experiment into `dir`, creating it (and its parents)
+/// if needed: `curves.csv`, `runs.csv`, `summary.json` and, with feature `plot`,
+/// `curves.svg` and `curves.png` (titled with `cfg.name`). `failure` is the error that
+/// stopped the experiment, if any (`result` then holds the finished runs); it is
+/// recorded in `summary.json`.
+///
+/// Errors: [`Error::Io`] naming the folder or file that could not be created or written,
+/// [`Error::Plot`] naming the figure that could not be drawn.
+pub fn write_experiment<E: Serialize>(
+    dir: &Path,
+    cfg: &ExperimentConfig<E>,
+    result: &ExperimentResult,
+    failure: Option<&Error>,
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    write_curves_csv(&dir.join(CURVES_CSV), &result.curves)?;
+    write_runs_csv(&dir.join(RUNS_CSV), &result.labels, &result.runs)?;
+    write_summary_json(&dir.join(SUMMARY_JSON), cfg, result, failure)?;
+    #[cfg(feature = "plot")]
+    plot_curves(
+        &result.curves,
+        &cfg.name,
+        &dir.join(CURVES_SVG),
+        &dir.join(CURVES_PNG),
+    )?;
+    Ok(())
+}
+
+/// Writes `text` to `path`, mapping failures to [`Error::Io`] naming the file.
+fn write_file(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::experiment::{Arm, Curve, RunResult};
+    use crate::policy::{ParamInit, PolicySpec};
+    use crate::rng::{Stream, derive_seed};
+    use crate::strategy::StrategyConfig;
+    use crate::train::RunHistory;
+
+    /// A hand-made result: arms `"a"` and `"b, \"quoted\""`, two runs each, 3 grid points.
+    pub(crate) fn sample() -> (ExperimentConfig<String>, ExperimentResult) {
+        let labels = vec!["a".to_string(), "b, \"quoted\"".to_string()];
+        let cfg = ExperimentConfig {
+            name: "sample".into(),
+            runs: 2,
+            seed: 7,
+            episodes: 30,
+            record_every: 10,
+            window: 5,
+            init: ParamInit::default(),
+            env: "toy".to_string(),
+            policy: PolicySpec::default(),
+            arms: labels
+                .iter()
+                .map(|l| Arm {
+                    label: l.clone(),
+                    strategy: StrategyConfig::default(),
+                })
+                .collect(),
+        };
+        let mut runs = Vec::new();
+        for arm in 0..2 {
+            for run in 0..2 {
+                let k = (arm * 2 + run) as f64;
+                runs.push(RunResult {
+                    arm,
+                    history: RunHistory {
+                        run,
+                        seed: derive_seed(cfg.seed, Stream::Run, run as u64),
+                        grid: vec![10, 20, 30],
+                        values: vec![-3.0 + k, -2.0 + k * 0.1, -1.0 / 3.0 + k],
+                        best_return: -0.5 + k,
+                        episodes: 30,
+                        final_center: vec![0.0],
+                    },
+                });
+            }
+        }
+        let curves = (0..2)
+            .map(|arm| {
+                let hs: Vec<&RunHistory> = runs
+                    .iter()
+                    .filter(|r| r.arm == arm)
+                    .map(|r| &r.history)
+                    .collect();
+                Curve::from_runs(&labels[arm], &hs)
+            })
+            .collect();
+        (
+            cfg,
+            ExperimentResult {
+                labels,
+                runs,
+                curves,
+            },
+        )
+    }
+
+    #[test]
+    fn writes_all_files_and_keeps_others() {
+        let (cfg, result) = sample();
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("nested/out");
+        std::fs::create_dir_all(&out).unwrap();
+        std::fs::write(out.join("notes.txt"), "keep me").unwrap();
+        write_experiment(&out, &cfg, &result, None).unwrap();
+        let mut names = vec![CURVES_CSV, RUNS_CSV, SUMMARY_JSON];
+        if cfg!(feature = "plot") {
+            names.extend([CURVES_SVG, CURVES_PNG]);
+        }
+        for name in names {
+            assert!(out.join(name).is_file(), "{name} missing");
+        }
+        assert_eq!(
+            std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+            "keep me"
+        );
+        let back = read_curves(&out.join(CURVES_CSV)).unwrap();
+        assert_eq!(back, result.curves);
+    }
+
+    #[test]
+    fn unwritable_folder_names_the_path() {
+        let (cfg, result) = sample();
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("plain-file");
+        std::fs::write(&file, "x").unwrap();
+        let out = file.join("out");
+        let err = write_experiment(&out, &cfg, &result, None).unwrap_err();
+        match &err {
+            Error::Io { path, .. } => assert_eq!(path, &out),
+            other => panic!("expected Error::Io, got {other:?}"),
+        }
+        assert!(err.to_string().contains(&*out.to_string_lossy()));
+    }
+}

@@ -1,0 +1,101 @@
+//! # Jordan network
+//!
+//! A one-hidden-layer network whose previous output is fed back as context input
+//! (Jordan 1986; the paper's controllers for walking 32-10-12, standing 41-20-11 and
+//! grasping 35-10-8):
+//!
+//! ```text
+//! x_t = [obs_t, y_{t−1}]          (y_{−1} = 0 at every episode start)
+//! h_t = tanh(W₁ x_t + b₁)         W₁: H × (O + A)
+//! y_t = act(W₂ h_t + b₂)          W₂: A × H, act = tanh by default
+//! ```
+//!
+//! θ = [W₁ (row-major), b₁, W₂ (row-major), b₂], P = H(O+A) + H + AH + A.
+//! The context is the policy's episode state: [`Policy::reset`] zeroes it.
+//!
+//! ## References
+//! 1. M. Jordan, "Attractor dynamics and parallelism in a connectionist sequential
+//!    machine", Proc. 8th Annual Conf. of the Cognitive Science Society, 1986.
+
+use super::{Activation, Policy};
+
+/// Jordan network with its context and scratch buffers (no allocation per step).
+#[derive(Clone, Debug)]
+pub struct Jordan {
+    obs_dim: usize,
+    act_dim: usize,
+    hidden: usize,
+    output: Activation,
+    /// `[obs, previous output]`.
+    input: Vec<f64>,
+    h: Vec<f64>,
+}
+
+impl Jordan {
+    /// A network with `obs_dim` sensor inputs, `act_dim` outputs (also fed back) and
+    /// `hidden` tanh units.
+    pub fn new(obs_dim: usize, act_dim: usize, hidden: usize, output: Activation) -> Self {
+        Jordan {
+            obs_dim,
+            act_dim,
+            hidden,
+            output,
+            input: vec![0.0; obs_dim + act_dim],
+            h: vec![0.0; hidden],
+        }
+    }
+}
+
+impl Policy for Jordan {
+    fn num_params(&self) -> usize {
+        let n_in = self.obs_dim + self.act_dim;
+        self.hidden * n_in + self.hidden + self.act_dim * self.hidden + self.act_dim
+    }
+
+    fn reset(&mut self) {
+        self.input[self.obs_dim..].fill(0.0);
+    }
+
+    fn act(&mut self, params: &[f64], obs: &[f64], action: &mut [f64]) {
+        debug_assert_eq!(params.len(), self.num_params());
+        let n_in = self.obs_dim + self.act_dim;
+        self.input[..self.obs_dim].copy_from_slice(obs);
+        let (w1, rest) = params.split_at(self.hidden * n_in);
+        let (b1, rest) = rest.split_at(self.hidden);
+        let (w2, b2) = rest.split_at(self.act_dim * self.hidden);
+        for (k, h) in self.h.iter_mut().enumerate() {
+            let row = &w1[k * n_in..(k + 1) * n_in];
+            let s: f64 = row.iter().zip(&self.input).map(|(w, x)| w * x).sum();
+            *h = (s + b1[k]).tanh();
+        }
+        for (j, a) in action.iter_mut().enumerate() {
+            let row = &w2[j * self.hidden..(j + 1) * self.hidden];
+            let s: f64 = row.iter().zip(&self.h).map(|(w, x)| w * x).sum();
+            *a = self.output.apply(s + b2[j]);
+        }
+        self.input[self.obs_dim..].copy_from_slice(action);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_computed_two_steps_with_context() {
+        // O = 1, A = 1, H = 1: θ = [w_obs, w_ctx, b1, w2, b2].
+        let mut net = Jordan::new(1, 1, 1, Activation::Linear);
+        let theta = [0.5, 2.0, 0.1, 3.0, -0.2];
+        let mut y = [0.0];
+        net.act(&theta, &[1.0], &mut y);
+        let y0 = 3.0 * (0.5f64 + 0.1).tanh() - 0.2;
+        assert_eq!(y[0], y0);
+        net.act(&theta, &[1.0], &mut y);
+        let y1 = 3.0 * (0.5 + 2.0 * y0 + 0.1).tanh() - 0.2;
+        assert_eq!(y[0], y1);
+        // reset clears the context: the first output repeats
+        net.reset();
+        net.act(&theta, &[1.0], &mut y);
+        assert_eq!(y[0], y0);
+    }
+}

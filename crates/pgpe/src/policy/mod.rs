@@ -1,0 +1,196 @@
+//! # Controllers (policies)
+//!
+//! A policy maps an observation to an action with a flat parameter vector θ that lives
+//! outside the policy (the strategy owns it). The policy holds only structure and the
+//! per-episode state (the Jordan network's context), which [`Policy::reset`] clears at
+//! every episode start.
+//!
+//! | spec | parameters P | used by |
+//! |---|---|---|
+//! | [`PolicySpec::Linear`] `bias = false` | A·O | cart-pole 4→1: P = 4 (paper §3.1) |
+//! | [`PolicySpec::Linear`] `bias = true` | A·O + A | ship 3→2: P = 8 |
+//! | [`PolicySpec::Jordan`] `hidden = H` | H·(O+A) + H + A·H + A | FlexCube, biped, grasping |
+//!
+//! O = observation dimension, A = action dimension.
+
+mod jordan;
+mod linear;
+
+pub use jordan::Jordan;
+pub use linear::Linear;
+
+use serde::{Deserialize, Serialize};
+
+use crate::rng::{Rng, fill_standard_normal};
+
+/// A deterministic controller `action = F_θ(observation)` with optional recurrent state.
+pub trait Policy: Send {
+    /// Length of the parameter vector θ.
+    fn num_params(&self) -> usize;
+    /// Clears the episode state (the Jordan context); called at every episode start.
+    fn reset(&mut self);
+    /// Writes `F_θ(obs)` into `action` and advances the episode state.
+    fn act(&mut self, params: &[f64], obs: &[f64], action: &mut [f64]);
+}
+
+/// The output nonlinearity of a controller.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Activation {
+    /// y = x.
+    #[default]
+    Linear,
+    /// y = tanh(x).
+    Tanh,
+}
+
+impl Activation {
+    /// Applies the activation.
+    #[inline]
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Activation::Linear => x,
+            Activation::Tanh => x.tanh(),
+        }
+    }
+}
+
+/// Which controller to build; serde tag `kind`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PolicySpec {
+    /// `y = act(W·obs [+ b])`.
+    Linear {
+        /// Add one bias per output (default: false, as the paper's cart-pole controller).
+        #[serde(default)]
+        bias: bool,
+        /// Output nonlinearity (default: linear).
+        #[serde(default)]
+        output: Activation,
+    },
+    /// Jordan network: `x = [obs, y_{t−1}]`, `h = tanh(W₁x + b₁)`, `y = act(W₂h + b₂)`,
+    /// the context `y_{t−1}` starting at 0 in every episode.
+    Jordan {
+        /// Hidden units H (default: 10).
+        #[serde(default = "default_hidden")]
+        hidden: usize,
+        /// Output nonlinearity (default: tanh).
+        #[serde(default = "default_tanh")]
+        output: Activation,
+    },
+}
+
+fn default_hidden() -> usize {
+    10
+}
+
+fn default_tanh() -> Activation {
+    Activation::Tanh
+}
+
+impl Default for PolicySpec {
+    /// The paper's pole-balancing controller: linear, no bias.
+    fn default() -> Self {
+        PolicySpec::Linear {
+            bias: false,
+            output: Activation::Linear,
+        }
+    }
+}
+
+impl PolicySpec {
+    /// Builds the controller for the given observation and action dimensions.
+    pub fn build(&self, obs_dim: usize, act_dim: usize) -> Box<dyn Policy> {
+        match *self {
+            PolicySpec::Linear { bias, output } => {
+                Box::new(Linear::new(obs_dim, act_dim, bias, output))
+            }
+            PolicySpec::Jordan { hidden, output } => {
+                Box::new(Jordan::new(obs_dim, act_dim, hidden, output))
+            }
+        }
+    }
+
+    /// Number of parameters for the given dimensions (see the table in the module doc).
+    pub fn num_params(&self, obs_dim: usize, act_dim: usize) -> usize {
+        match *self {
+            PolicySpec::Linear { bias, .. } => act_dim * obs_dim + if bias { act_dim } else { 0 },
+            PolicySpec::Jordan { hidden, .. } => {
+                hidden * (obs_dim + act_dim) + hidden + act_dim * hidden + act_dim
+            }
+        }
+    }
+
+    /// Checks the spec; errors name the field (`policy.hidden`).
+    pub fn validate(&self) -> crate::Result<()> {
+        match *self {
+            PolicySpec::Jordan { hidden: 0, .. } => {
+                Err(crate::Error::invalid("policy.hidden", "must be at least 1"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// How the initial parameter vector μ_init is drawn.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ParamInit {
+    /// i.i.d. N(0, 1), as PyBrain's networks (default).
+    #[default]
+    Normal,
+    /// All zeros, as the 2008–2009 SPLA code.
+    Zeros,
+}
+
+impl ParamInit {
+    /// The initial vector of length `dim`, drawn from `rng`.
+    pub fn sample(self, dim: usize, rng: &mut Rng) -> Vec<f64> {
+        let mut v = vec![0.0; dim];
+        if self == ParamInit::Normal {
+            fill_standard_normal(rng, &mut v);
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parameter_counts_match_the_paper() {
+        let lin = PolicySpec::default();
+        assert_eq!(lin.num_params(4, 1), 4);
+        let ship = PolicySpec::Linear {
+            bias: true,
+            output: Activation::Tanh,
+        };
+        assert_eq!(ship.num_params(3, 2), 8);
+        let jordan = |h| PolicySpec::Jordan {
+            hidden: h,
+            output: Activation::Tanh,
+        };
+        // FlexCube: 20 sensor inputs + 12 fed-back outputs = 32 inputs, 10 hidden, 12 outputs.
+        assert_eq!(jordan(10).num_params(20, 12), 462);
+        for (spec, o, a) in [
+            (lin, 4, 1),
+            (ship, 3, 2),
+            (jordan(10), 20, 12),
+            (jordan(3), 5, 2),
+        ] {
+            assert_eq!(spec.build(o, a).num_params(), spec.num_params(o, a));
+        }
+    }
+
+    #[test]
+    fn zero_hidden_units_rejected() {
+        let err = PolicySpec::Jordan {
+            hidden: 0,
+            output: Activation::Tanh,
+        }
+        .validate()
+        .unwrap_err();
+        assert!(err.to_string().contains("policy.hidden"));
+    }
+}

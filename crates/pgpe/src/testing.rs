@@ -1,0 +1,121 @@
+//! # Toy tasks for tests, doctests and examples
+//!
+//! * [`Quadratic`]: a one-step task with return −‖a − target‖²; with the default linear
+//!   policy (no bias) and its constant observation 1, the action equals θ, so the task is
+//!   the sphere function in parameter space.
+//! * [`NanAfter`]: a one-step task whose reward turns NaN after a given number of
+//!   episodes, to test how runs stop on non-finite returns.
+
+use crate::env::{BoxSpace, Env, MakeEnv, Transition};
+
+/// One step, observation `[1.0]`, return −‖action − target‖².
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quadratic {
+    target: Vec<f64>,
+    obs_space: BoxSpace,
+    act_space: BoxSpace,
+}
+
+impl Quadratic {
+    /// A task whose best action is `target`.
+    pub fn new(target: Vec<f64>) -> Self {
+        let dim = target.len();
+        Quadratic {
+            target,
+            obs_space: BoxSpace::uniform(1, 1.0, 1.0),
+            act_space: BoxSpace::unbounded(dim),
+        }
+    }
+}
+
+impl Env for Quadratic {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.obs_space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.act_space
+    }
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f64]) {
+        obs[0] = 1.0;
+    }
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
+        obs[0] = 1.0;
+        let d: f64 = action
+            .iter()
+            .zip(&self.target)
+            .map(|(a, t)| (a - t) * (a - t))
+            .sum();
+        Transition {
+            reward: -d,
+            terminated: true,
+            truncated: false,
+        }
+    }
+    fn max_steps(&self) -> u32 {
+        1
+    }
+    fn max_return(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl MakeEnv for Quadratic {
+    fn make(&self) -> Box<dyn Env> {
+        Box::new(self.clone())
+    }
+    fn label(&self) -> String {
+        format!("quadratic({})", self.target.len())
+    }
+}
+
+/// [`Quadratic`] whose reward is NaN from episode `after` on (counted per environment
+/// instance, by resets).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NanAfter {
+    inner: Quadratic,
+    after: u64,
+    resets: u64,
+}
+
+impl NanAfter {
+    /// A task of dimension `dim` that returns NaN from its `after`-th episode on.
+    pub fn new(dim: usize, after: u64) -> Self {
+        NanAfter {
+            inner: Quadratic::new(vec![0.0; dim]),
+            after,
+            resets: 0,
+        }
+    }
+}
+
+impl Env for NanAfter {
+    fn observation_space(&self) -> &BoxSpace {
+        self.inner.observation_space()
+    }
+    fn action_space(&self) -> &BoxSpace {
+        self.inner.action_space()
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        self.resets += 1;
+        self.inner.reset(seed, obs);
+    }
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
+        let mut t = self.inner.step(action, obs);
+        if self.resets > self.after {
+            t.reward = f64::NAN;
+        }
+        t
+    }
+    fn max_steps(&self) -> u32 {
+        1
+    }
+}
+
+impl MakeEnv for NanAfter {
+    fn make(&self) -> Box<dyn Env> {
+        Box::new(self.clone())
+    }
+    fn label(&self) -> String {
+        "nan_after".into()
+    }
+}
