@@ -11,7 +11,7 @@
 //! | ask/tell [`Strategy`](strategy::Strategy), the [`Population`](strategy::Population) matrix | [`strategy`] |
 //! | PGPE, Algorithm 1 and Eqs. 11–15 | [`strategy::pgpe`], kernels in [`strategy::kernels`] |
 //! | controllers: linear, Jordan network | [`policy`] |
-//! | the environment interface (Gymnasium-shaped) | [`env`] |
+//! | the environment interface (Gymnasium-shaped) | [`env`](mod@env) |
 //! | episodes and evaluators (sequential, rayon) | [`eval`] |
 //! | one run: the training loop and its learning curve | [`train`] |
 //! | experiments: arms × runs, curves | [`experiment`] |

@@ -326,7 +326,7 @@ mod tests {
             5e-324,
             f64::INFINITY,
             f64::NEG_INFINITY,
-            123456789.123456789,
+            123_456_789.123_456_79,
         ];
         let std: Vec<f64> = tricky.iter().map(|x| x.abs() * 0.7).collect();
         let curves = vec![

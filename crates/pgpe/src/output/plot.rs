@@ -238,6 +238,19 @@ fn draw<DB: DrawingBackend>(
                 Polygon::new(upper.chain(lower).collect::<Vec<_>>(), fill)
             });
         chart.draw_series(polygons).map_err(e)?;
+        // An isolated point's band: a short translucent bar.
+        let bars = segments(len(c), |i| band(c, i).is_some())
+            .into_iter()
+            .filter(|r| r.len() == 1)
+            .map(|r| {
+                let (lo, hi) = band(c, r.start).unwrap_or((0.0, 0.0));
+                let x = c.episodes[r.start] as f64;
+                PathElement::new(
+                    vec![(x, cy(lo)), (x, cy(hi))],
+                    colour(k).mix(0.3).stroke_width(8),
+                )
+            });
+        chart.draw_series(bars).map_err(e)?;
     }
     for (k, c) in curves.iter().enumerate() {
         let col = colour(k);
