@@ -1,4 +1,5 @@
-//! `pgpe`: run the paper's experiments, train one controller, list the defaults, re-plot.
+//! `pgpe`: run the paper's experiments, train one controller, list the defaults, re-plot,
+//! draw a learned controller.
 //!
 //! The binary holds no logic of its own: it parses arguments, loads files with one-line
 //! errors and calls the `pgpe` library. Every error prints one line on stderr and exits
@@ -33,15 +34,31 @@ enum Command {
         /// An output folder of `pgpe run`.
         dir: PathBuf,
     },
+    /// Replay a saved controller (`train --save`, `best_*.json`) and draw it: GIF + PNG strip.
+    Render(cmd::render::RenderArgs),
+    /// Benchmarks: the fast optimiser's ask + tell, environment steps per second.
+    Bench(cmd::bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // usage errors in one line (clap's first line names the argument); help and
+        // version print as usual
+        Err(e) if e.use_stderr() => {
+            let text = e.render().to_string();
+            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            return ExitCode::from(2);
+        }
+        Err(e) => e.exit(),
+    };
     let result = match cli.command {
         Command::Run(args) => cmd::run::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::List => cmd::list::run(),
         Command::Plot { dir } => cmd::plot::run(&dir),
+        Command::Render(args) => cmd::render::run(args),
+        Command::Bench(args) => cmd::bench::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

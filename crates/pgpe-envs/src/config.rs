@@ -12,7 +12,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use pgpe::policy::{Activation, PolicySpec};
+
 use crate::cartpole::{CartPole, CartPoleConfig, Dynamics};
+use crate::flexcube::{FlexCube, FlexCubeConfig, Variant};
+use crate::ship::{Ship, ShipConfig};
 
 /// One benchmark environment and its configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -20,6 +24,10 @@ use crate::cartpole::{CartPole, CartPoleConfig, Dynamics};
 pub enum EnvConfig {
     /// Extended pole balancing (paper Section 3.1), see [`crate::cartpole`].
     Cartpole(CartPoleConfig),
+    /// FlexCube walking (paper Section 3.2), see [`crate::flexcube`].
+    Flexcube(FlexCubeConfig),
+    /// Ship steering (paper Section 3.4), see [`crate::ship`].
+    Ship(ShipConfig),
 }
 
 impl Default for EnvConfig {
@@ -32,7 +40,34 @@ impl Default for EnvConfig {
 /// One default configuration per kind, in a fixed order: the registry behind `pgpe list`
 /// and the conformance tests.
 pub fn all_defaults() -> Vec<EnvConfig> {
-    vec![EnvConfig::Cartpole(CartPoleConfig::default())]
+    vec![
+        EnvConfig::Cartpole(CartPoleConfig::default()),
+        EnvConfig::Flexcube(FlexCubeConfig::default()),
+        EnvConfig::Ship(ShipConfig::default()),
+    ]
+}
+
+impl EnvConfig {
+    /// The controller the paper uses on this task: cart-pole linear 4 → 1 without bias
+    /// (P = 4); FlexCube a Jordan network with 10 hidden units and tanh outputs (32-10-12
+    /// with the paper's 20 observations: P = 462); ship linear 3 → 2 with bias and tanh
+    /// outputs (P = 8).
+    pub fn default_policy(&self) -> PolicySpec {
+        match self {
+            EnvConfig::Cartpole(_) => PolicySpec::Linear {
+                bias: false,
+                output: Activation::Linear,
+            },
+            EnvConfig::Flexcube(_) => PolicySpec::Jordan {
+                hidden: 10,
+                output: Activation::Tanh,
+            },
+            EnvConfig::Ship(_) => PolicySpec::Linear {
+                bias: true,
+                output: Activation::Tanh,
+            },
+        }
+    }
 }
 
 impl pgpe::env::MakeEnv for EnvConfig {
@@ -46,22 +81,38 @@ impl pgpe::env::MakeEnv for EnvConfig {
                 CartPole::new(c.clone())
                     .unwrap_or_else(|e| panic!("invalid cart-pole configuration: {e}")),
             ),
+            EnvConfig::Flexcube(c) => Box::new(
+                FlexCube::new(c.clone())
+                    .unwrap_or_else(|e| panic!("invalid FlexCube configuration: {e}")),
+            ),
+            EnvConfig::Ship(c) => Box::new(
+                Ship::new(c.clone()).unwrap_or_else(|e| panic!("invalid ship configuration: {e}")),
+            ),
         }
     }
 
-    /// `cartpole`, or `cartpole-pybrain2008` for the historical plant.
+    /// `cartpole` (`cartpole-pybrain2008` for the historical plant), `flexcube`
+    /// (`flexcube-pybrain` for the authors' variant), `ship` (`ship-quiet` without wave
+    /// noise).
     fn label(&self) -> String {
         match self {
             EnvConfig::Cartpole(c) => match c.dynamics {
                 Dynamics::Correct => "cartpole".into(),
                 Dynamics::Pybrain2008 => "cartpole-pybrain2008".into(),
             },
+            EnvConfig::Flexcube(c) => match c.variant {
+                Variant::Paper => "flexcube".into(),
+                Variant::Pybrain => "flexcube-pybrain".into(),
+            },
+            EnvConfig::Ship(c) => if c.noise { "ship" } else { "ship-quiet" }.into(),
         }
     }
 
     fn validate(&self) -> pgpe::Result<()> {
         match self {
             EnvConfig::Cartpole(c) => c.validate(),
+            EnvConfig::Flexcube(c) => c.validate(),
+            EnvConfig::Ship(c) => c.validate(),
         }
     }
 }
@@ -144,7 +195,7 @@ mod tests {
     #[test]
     fn make_label_validate() {
         let kinds: Vec<String> = all_defaults().iter().map(MakeEnv::label).collect();
-        assert_eq!(kinds, ["cartpole"]);
+        assert_eq!(kinds, ["cartpole", "flexcube", "ship"]);
         assert_eq!(EnvConfig::default().make().max_steps(), 200);
         let old = EnvConfig::Cartpole(CartPoleConfig {
             dynamics: Dynamics::Pybrain2008,

@@ -8,8 +8,13 @@
 //! | kind | task | paper | obs | actions | episode | controller | parameters |
 //! |---|---|---|---|---|---|---|---|
 //! | `cartpole` | [extended pole balancing](cartpole) | §3.1, Fig. 1, 14 | 4 | 1 | 200 steps (4 s) | linear 4 → 1, no bias | 4 |
+//! | `flexcube` | [FlexCube walking](flexcube) | §3.2, Fig. 2, 3 | 20 (+ 12 context) | 12 | 2000 steps (40 s) | Jordan 32-10-12, tanh | 462 |
+//! | `ship` | [ship steering](ship) | §3.4, Fig. 8, Table 1 | 3 | 2 | 500 steps (2000 s) | linear 3 → 2, bias, tanh | 8 |
 //!
-//! FlexCube walking, ship steering, biped standing and grasping (§3.2–3.5) are to come.
+//! [`EnvConfig::default_policy`] gives each task's controller. Biped standing and
+//! grasping (§3.3, §3.5) are to come.
+//!
+//! [`render`] draws a learned controller's episode (GIF and PNG strip).
 //!
 //! [`testing`] holds the conformance checks every environment passes.
 //!
@@ -39,7 +44,12 @@
 
 pub mod cartpole;
 pub mod config;
+pub mod flexcube;
+pub mod render;
+pub mod ship;
 pub mod testing;
 
 pub use cartpole::{CartPole, CartPoleConfig, Dynamics};
 pub use config::{EnvConfig, all_defaults};
+pub use flexcube::{FlexCube, FlexCubeConfig, Variant};
+pub use ship::{Ship, ShipConfig, ShipState};

@@ -2,7 +2,9 @@
 
 use pgpe::env::MakeEnv;
 use pgpe_envs::testing::{Actions, check_env, run_episode};
-use pgpe_envs::{CartPoleConfig, Dynamics, EnvConfig, all_defaults};
+use pgpe_envs::{
+    CartPoleConfig, Dynamics, EnvConfig, FlexCubeConfig, ShipConfig, Variant, all_defaults,
+};
 
 /// Episodes per action source in each check.
 const EPISODES: u64 = 20;
@@ -52,4 +54,52 @@ fn short_cartpole_episodes_are_truncated() {
         assert!(last.truncated && !last.terminated);
         assert!(ep.transitions[..2].iter().all(|t| !t.done()));
     }
+}
+
+#[test]
+fn flexcube_and_ship_variants_conform() {
+    for config in [
+        EnvConfig::Flexcube(FlexCubeConfig {
+            variant: Variant::Pybrain,
+            ..FlexCubeConfig::default()
+        }),
+        EnvConfig::Flexcube(FlexCubeConfig {
+            max_steps: 5,
+            stretch_penalty: 0.0,
+            ..FlexCubeConfig::default()
+        }),
+        EnvConfig::Ship(ShipConfig {
+            noise: false,
+            max_steps: 30,
+        }),
+    ] {
+        check_env(&config, EPISODES);
+    }
+}
+
+/// Observation and action dimensions, and the default controllers' parameter counts
+/// (the paper's: 4, 462 and 8).
+#[test]
+fn dimensions_and_default_controllers() {
+    let expected = [
+        ("cartpole", 4, 1, 4),
+        ("flexcube", 20, 12, 462),
+        ("ship", 3, 2, 8),
+    ];
+    for (config, (label, obs, act, params)) in all_defaults().iter().zip(expected) {
+        let env = config.make();
+        assert_eq!(config.label(), label);
+        let (o, a) = (env.observation_space().dim(), env.action_space().dim());
+        assert_eq!((o, a), (obs, act), "{label}");
+        assert_eq!(config.default_policy().num_params(o, a), params, "{label}");
+    }
+    let pybrain = EnvConfig::Flexcube(FlexCubeConfig {
+        variant: Variant::Pybrain,
+        ..FlexCubeConfig::default()
+    });
+    assert_eq!(pybrain.make().observation_space().dim(), 35);
+    assert_eq!(
+        EnvConfig::Ship(ShipConfig::default()).make().max_return(),
+        Some(100.0)
+    );
 }

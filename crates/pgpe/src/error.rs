@@ -27,6 +27,28 @@ pub enum Error {
     /// `tell` was called without a preceding `ask`.
     #[error("tell called before ask")]
     TellBeforeAsk,
+    /// `tell_scored` received a score matrix of the wrong size (or `tell` none) for a
+    /// strategy that learns from scores.
+    #[error(
+        "tell received {got} score entries but the last ask needs {expected} \
+         (one row of {row} per candidate; use tell_scored)"
+    )]
+    ScoreMismatch {
+        /// Entries needed: candidates × row length.
+        expected: usize,
+        /// Entries received.
+        got: usize,
+        /// Length of one score row.
+        row: usize,
+    },
+    /// A score entry passed to `tell_scored` was NaN or infinite.
+    #[error("non-finite score {value} for candidate {index}")]
+    NonFiniteScore {
+        /// Position of the candidate in the batch.
+        index: usize,
+        /// The offending value.
+        value: f64,
+    },
     /// An episode return (or reward) was NaN or infinite.
     #[error("non-finite episode return {value} in run {run}, episode {episode}")]
     NonFinite {

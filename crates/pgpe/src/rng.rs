@@ -13,6 +13,7 @@
 //! | `Init` | 0 | μ_init of the run |
 //! | `Strategy` | 0 | the strategy's draws (ε, mutations, …) |
 //! | `Episode` | global episode index | the environment's reset |
+//! | `ActionNoise` | 0, from the episode's seed | REINFORCE/eNAC action perturbations |
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -33,6 +34,9 @@ pub enum Stream {
     Strategy = 3,
     /// One seed per episode, indexed by the global episode index of the run.
     Episode = 4,
+    /// The action perturbations of one episode (REINFORCE, eNAC), derived from the
+    /// episode's seed with index 0.
+    ActionNoise = 5,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.

@@ -3,10 +3,14 @@
 //! * [`Quadratic`]: a one-step task with return −‖a − target‖²; with the default linear
 //!   policy (no bias) and its constant observation 1, the action equals θ, so the task is
 //!   the sphere function in parameter space.
+//! * [`LinearSystem`]: a multi-step regulator x ← x + 0.1·a with reward −‖x‖², random
+//!   start states from the reset seed, for tests that need episodes of many steps (the
+//!   action-noise rollouts of REINFORCE and eNAC).
 //! * [`NanAfter`]: a one-step task whose reward turns NaN after a given number of
 //!   episodes, to test how runs stop on non-finite returns.
 
 use crate::env::{BoxSpace, Env, MakeEnv, Transition};
+use crate::rng::{Rng, rng_from_seed, standard_normal};
 
 /// One step, observation `[1.0]`, return −‖action − target‖².
 #[derive(Clone, Debug, PartialEq)]
@@ -117,5 +121,75 @@ impl MakeEnv for NanAfter {
     }
     fn label(&self) -> String {
         "nan_after".into()
+    }
+}
+
+/// A `dim`-dimensional integrator x_{t+1} = x_t + 0.1·a_t, observation x, reward −‖x_{t+1}‖²,
+/// `steps` steps (truncated), x₀ ~ N(0, I) from the reset seed. A linear policy a = −k·x
+/// with 0 < k < 20 is stabilising; the best is k = 10 (x reaches 0 in one step).
+#[derive(Clone, Debug)]
+pub struct LinearSystem {
+    steps: u32,
+    t: u32,
+    x: Vec<f64>,
+    rng: Rng,
+    space: BoxSpace,
+}
+
+impl LinearSystem {
+    /// A regulator of dimension `dim` with episodes of `steps` steps.
+    pub fn new(dim: usize, steps: u32) -> Self {
+        LinearSystem {
+            steps,
+            t: 0,
+            x: vec![0.0; dim],
+            rng: rng_from_seed(0),
+            space: BoxSpace::unbounded(dim),
+        }
+    }
+}
+
+impl Env for LinearSystem {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        if let Some(s) = seed {
+            self.rng = rng_from_seed(s);
+        }
+        self.t = 0;
+        for (x, o) in self.x.iter_mut().zip(obs.iter_mut()) {
+            *x = standard_normal(&mut self.rng);
+            *o = *x;
+        }
+    }
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
+        self.t += 1;
+        let mut cost = 0.0;
+        for ((x, a), o) in self.x.iter_mut().zip(action).zip(obs.iter_mut()) {
+            *x += 0.1 * a;
+            cost += *x * *x;
+            *o = *x;
+        }
+        Transition {
+            reward: -cost,
+            terminated: false,
+            truncated: self.t >= self.steps,
+        }
+    }
+    fn max_steps(&self) -> u32 {
+        self.steps
+    }
+}
+
+impl MakeEnv for LinearSystem {
+    fn make(&self) -> Box<dyn Env> {
+        Box::new(self.clone())
+    }
+    fn label(&self) -> String {
+        format!("linear_system({})", self.x.len())
     }
 }

@@ -8,6 +8,13 @@
 //! `derive_seed(run_seed, Episode, e)`, so every arm of an experiment meets the same
 //! start states in run r, whatever the thread count.
 //!
+//! Action-space strategies (REINFORCE, eNAC) put [`ActionNoise`](crate::strategy::ActionNoise)
+//! into the population: the loop then sizes a score buffer (one row of
+//! [`Population::score_dim`] per candidate), lets the evaluator fill it
+//! ([`Evaluator::evaluate_scored`]) and hands it to [`Strategy::tell_scored`]. For
+//! parameter-space strategies the buffer is empty and the calls reduce to `evaluate` and
+//! `tell`.
+//!
 //! Curve: at every grid point g = record_every, 2·record_every, …, episodes (the budget
 //! is always the last point), the run records the mean return of its last `window`
 //! episodes, taken at the end of the first generation that reaches g.
@@ -141,6 +148,7 @@ pub fn train(
     let mut pop = Population::new();
     let mut seeds = Vec::new();
     let mut returns = Vec::new();
+    let mut scores = Vec::new();
     let mut generation = 0;
     while seen < cfg.episodes {
         strategy.ask(rng, &mut pop);
@@ -151,7 +159,8 @@ pub fn train(
         seeds.clear();
         seeds.extend((0..n as u64).map(|i| derive_seed(run_seed, Stream::Episode, seen + i)));
         returns.resize(n, 0.0);
-        evaluator.evaluate(&pop, &seeds, &mut returns)?;
+        scores.resize(n * pop.score_dim(), 0.0);
+        evaluator.evaluate_scored(&pop, &seeds, &mut returns, &mut scores)?;
         for (i, &r) in returns.iter().enumerate() {
             if !r.is_finite() {
                 return Err(Error::NonFinite {
@@ -163,7 +172,7 @@ pub fn train(
             window[((seen + i as u64) % cfg.window as u64) as usize] = r;
             best = best.max(r);
         }
-        strategy.tell(&returns)?;
+        strategy.tell_scored(&returns, &scores)?;
         seen += n as u64;
         while values.len() < grid.len() && seen >= grid[values.len()] {
             let k = (seen as usize).min(cfg.window);

@@ -95,7 +95,7 @@ fn rayon_and_sequential_evaluators_agree() {
         samples: 64,
         ..PgpeConfig::default()
     })
-    .build(&[0.0, 0.0], None)
+    .build(&[0.0, 0.0], &TaskInfo::default())
     .unwrap();
     let mut pop = Population::new();
     strategy.ask(&mut rng_from_seed(3), &mut pop);

@@ -3,6 +3,7 @@
 
 use pgpe::prelude::*;
 use pgpe::rng::rng_from_seed;
+use pgpe::strategy::Selection;
 use pgpe::testing::Quadratic;
 
 fn variants() -> Vec<StrategyConfig> {
@@ -15,6 +16,32 @@ fn variants() -> Vec<StrategyConfig> {
         sigma_update: SigmaUpdate::Always,
         ..PgpeConfig::default()
     }));
+    // The Section 4.1 and 4.2 variants (the SPSA and ES defaults are SPSA Original and
+    // ES Original with comma selection).
+    v.push(StrategyConfig::Spsa(SpsaConfig::like_grad()));
+    v.push(StrategyConfig::Spsa(SpsaConfig::loc_exp()));
+    v.push(StrategyConfig::Es(EsConfig {
+        selection: Selection::Plus,
+        ..EsConfig::default()
+    }));
+    v.push(StrategyConfig::Es(EsConfig::derandomized()));
+    // ES Gradient keeps σ fixed: with σ = 1 the learning curve's ceiling on this 4-d task
+    // is −E‖σz‖² = −4, reached within the first recorded window (measured: −5.8 at 100
+    // episodes), so the curve cannot rise afterwards although the centre converges
+    // (−14.25 → −0.18). σ = 0.5 leaves the curve room to show the learning.
+    v.push(StrategyConfig::Es(EsConfig {
+        sigma_init: 0.5,
+        ..EsConfig::likelihood_gradient()
+    }));
+    // The action-space methods with the paper's reduced perturbation probability (§4.3).
+    v.push(StrategyConfig::Reinforce(ReinforceConfig {
+        perturb_prob: 0.25,
+        ..ReinforceConfig::default()
+    }));
+    v.push(StrategyConfig::Enac(EnacConfig {
+        perturb_prob: 0.5,
+        ..EnacConfig::default()
+    }));
     v
 }
 
@@ -24,7 +51,7 @@ fn every_strategy_improves_the_quadratic() {
     let env = Quadratic::new(target.clone());
     for cfg in variants() {
         let init = vec![0.0; target.len()];
-        let mut strategy = cfg.build(&init, None).unwrap();
+        let mut strategy = cfg.build(&init, &TaskInfo::of(&env)).unwrap();
         let mut evaluator = SequentialEvaluator::new(&env, &PolicySpec::default());
         let tc = TrainConfig {
             episodes: 3000,
@@ -62,7 +89,7 @@ fn every_strategy_improves_the_quadratic() {
 #[test]
 fn ask_tell_contract() {
     for cfg in variants() {
-        let mut s = cfg.build(&[0.0; 3], None).unwrap();
+        let mut s = cfg.build(&[0.0; 3], &TaskInfo::default()).unwrap();
         let mut pop = Population::new();
         let mut rng = rng_from_seed(2);
         assert!(s.tell(&[0.0]).is_err(), "tell before ask");
@@ -70,7 +97,17 @@ fn ask_tell_contract() {
         assert_eq!(pop.len(), s.popsize());
         assert_eq!(pop.dim(), s.dim());
         assert!(s.tell(&vec![0.0; pop.len() + 1]).is_err(), "wrong length");
-        s.tell(&vec![0.0; pop.len()]).unwrap();
+        // action-space strategies need one score row per candidate (empty otherwise)
+        let scores = vec![0.0; pop.len() * pop.score_dim()];
+        if pop.score_dim() > 0 {
+            assert!(s.tell(&vec![0.0; pop.len()]).is_err(), "scores missing");
+            let short = &scores[1..];
+            assert!(
+                s.tell_scored(&vec![0.0; pop.len()], short).is_err(),
+                "short"
+            );
+        }
+        s.tell_scored(&vec![0.0; pop.len()], &scores).unwrap();
         assert!(s.tell(&vec![0.0; pop.len()]).is_err(), "tell twice");
     }
 }

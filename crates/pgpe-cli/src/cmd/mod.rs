@@ -1,7 +1,9 @@
 //! One module per subcommand.
 
+pub mod bench;
 pub mod list;
 pub mod plot;
+pub mod render;
 pub mod run;
 pub mod train;
 

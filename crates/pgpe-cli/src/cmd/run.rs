@@ -1,14 +1,16 @@
 //! `pgpe run FILE`: an experiment, written to an output folder.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pgpe::experiment::run_experiment;
+use pgpe::experiment::{ExperimentResult, run_experiment};
 use pgpe::output::write_experiment;
 
-use crate::config::load_experiment;
+use pgpe_envs::render::SavedController;
+
+use crate::config::{Experiment, load_experiment};
 
 /// Arguments of `pgpe run`.
 #[derive(Args, Debug)]
@@ -35,7 +37,34 @@ pub struct RunArgs {
     quiet: bool,
 }
 
-/// Runs the experiment and writes curves.csv, runs.csv, summary.json and the plots.
+/// Writes `best_<arm>.json` per arm into `out`: the final center of the arm's run with
+/// the highest final mean, in the format of `pgpe train --save` (for `pgpe render`).
+fn save_best_runs(out: &Path, cfg: &Experiment, result: &ExperimentResult) -> Result<()> {
+    for (arm, label) in result.labels.iter().enumerate() {
+        let best = result
+            .runs
+            .iter()
+            .filter(|r| r.arm == arm && r.history.final_value().is_finite())
+            .max_by(|a, b| a.history.final_value().total_cmp(&b.history.final_value()));
+        if let Some(r) = best {
+            let saved = SavedController {
+                env: cfg.env.clone(),
+                policy: cfg.policy.clone(),
+                seed: cfg.seed,
+                run: r.history.run,
+                center: r.history.final_center.clone(),
+                final_mean: Some(r.history.final_value()),
+                episodes: r.history.episodes,
+            };
+            let name = format!("best_{}.json", super::render::slug(label));
+            super::render::save(&out.join(name), &saved)?;
+        }
+    }
+    Ok(())
+}
+
+/// Runs the experiment and writes curves.csv, runs.csv, summary.json, the plots and each
+/// arm's best controller (`best_<arm>.json`).
 pub fn run(args: RunArgs) -> Result<()> {
     if args.threads == Some(0) {
         anyhow::bail!("--threads: must be at least 1");
@@ -67,6 +96,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     match outcome {
         Ok(result) => {
             write_experiment(&out, &cfg, &result, None)?;
+            save_best_runs(&out, &cfg, &result)?;
             if !args.quiet {
                 println!(
                     "{}: {} arms × {} runs × {} episodes in {wall:.1} s → {}",

@@ -3,6 +3,7 @@
 //! The run is run 0 of an experiment with the given seed (same seeds, same result), with
 //! the candidates of each generation evaluated in parallel.
 
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -12,6 +13,8 @@ use indicatif::ProgressBar;
 use pgpe::eval::RayonEvaluator;
 use pgpe::experiment::run_one;
 use pgpe::train::{GenerationRecord, Observer};
+use pgpe_envs::EnvConfig;
+use pgpe_envs::render::SavedController;
 use serde_json::json;
 
 use crate::config::Experiment;
@@ -36,6 +39,10 @@ pub struct TrainArgs {
     /// `record_every`; VALUE in TOML syntax (strings may be bare). Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
+    /// Save the final center with its environment, controller and seed as JSON (for
+    /// `pgpe render`).
+    #[arg(long, value_name = "FILE")]
+    save: Option<PathBuf>,
     /// Print one JSON object (final_mean, best_return, episodes, center, …) on stdout.
     #[arg(long)]
     json: bool,
@@ -95,6 +102,18 @@ fn experiment(args: &TrainArgs) -> Result<Experiment> {
             strategy.insert(field.into(), value);
         }
     }
+    // Without `policy.kind` the environment's own controller (`EnvConfig::default_policy`)
+    // fills in what `policy.*` did not set.
+    if !sub_table(&mut root, "policy").contains_key("kind") {
+        let env: EnvConfig = toml::Value::Table(sub_table(&mut root, "env").clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
+            .context("--env/--set env.*")?;
+        let policy = sub_table(&mut root, "policy");
+        for (key, value) in toml::Table::try_from(env.default_policy())? {
+            policy.entry(key).or_insert(value);
+        }
+    }
     let mut arm = toml::Table::new();
     arm.insert("label".into(), args.strategy.clone().into());
     arm.insert("strategy".into(), strategy.into());
@@ -130,6 +149,19 @@ pub fn run(args: TrainArgs) -> Result<()> {
     })??;
     bar.0.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
+    if let Some(path) = &args.save {
+        let final_mean = history.final_value();
+        let saved = SavedController {
+            env: cfg.env.clone(),
+            policy: cfg.policy.clone(),
+            seed: cfg.seed,
+            run: 0,
+            center: history.final_center.clone(),
+            final_mean: final_mean.is_finite().then_some(final_mean),
+            episodes: history.episodes,
+        };
+        super::render::save(path, &saved).context("--save")?;
+    }
     if args.json {
         let out = json!({
             "env": args.env,

@@ -5,6 +5,13 @@
 //! Because every episode resets its environment with its own seed and its policy state,
 //! a return depends only on (candidate, seed): the sequential and the parallel
 //! evaluators give bitwise-identical results for any thread count.
+//!
+//! A population with [`ActionNoise`] (REINFORCE, eNAC) is played with
+//! [`rollout_explored`] through [`Evaluator::evaluate_scored`], which also writes each
+//! episode's score row Σ_t ∇ log π(a_t|s_t) with respect to (θ, σ)
+//! ([`crate::strategy::explore`] has the equations). The noise of an episode is drawn
+//! from `derive_seed(seed, ActionNoise, 0)` of its episode seed, so scores too are
+//! independent of the thread count.
 
 mod parallel;
 
@@ -12,26 +19,64 @@ pub use parallel::RayonEvaluator;
 
 use std::sync::Arc;
 
-use crate::Result;
+use rand::RngExt;
+
 use crate::env::{Env, MakeEnv};
 use crate::policy::{Policy, PolicySpec};
-use crate::strategy::Population;
+use crate::rng::{Stream, derive_seed, rng_from_seed, standard_normal};
+use crate::strategy::{ActionNoise, Population};
+use crate::{Error, Result};
 
-/// Buffers one episode needs (observation, action); reused across episodes.
+/// Buffers one episode needs (observation, action, and for [`rollout_explored`] the
+/// controller output and the action gradient); reused across episodes.
 #[derive(Clone, Debug)]
 pub struct Scratch {
     obs: Vec<f64>,
     action: Vec<f64>,
+    mean: Vec<f64>,
+    d_action: Vec<f64>,
 }
 
 impl Scratch {
     /// Buffers for an environment.
     pub fn for_env(env: &dyn Env) -> Self {
+        let act_dim = env.action_space().dim();
         Scratch {
             obs: vec![0.0; env.observation_space().dim()],
-            action: vec![0.0; env.action_space().dim()],
+            action: vec![0.0; act_dim],
+            mean: vec![0.0; act_dim],
+            d_action: vec![0.0; act_dim],
         }
     }
+}
+
+/// Checks that a population's noise fits the environment of `scratch` and that the score
+/// buffer has one row per candidate.
+fn check_noise(
+    pop: &Population,
+    noise: &ActionNoise,
+    scratch: &Scratch,
+    scores: usize,
+) -> Result<()> {
+    if noise.std.len() != scratch.action.len() {
+        return Err(Error::invalid(
+            "strategy",
+            format!(
+                "the action noise has {} dimensions but the environment has {} actions",
+                noise.std.len(),
+                scratch.action.len()
+            ),
+        ));
+    }
+    let row = pop.score_dim();
+    if scores != pop.len() * row {
+        return Err(Error::ScoreMismatch {
+            expected: pop.len() * row,
+            got: scores,
+            row,
+        });
+    }
+    Ok(())
 }
 
 /// One episode and what it gave.
@@ -68,11 +113,86 @@ pub fn rollout(
     }
 }
 
+/// Plays one episode of `params` with Gaussian action noise: as [`rollout`], but at each
+/// step, with probability `noise.prob` (always when it is 1, without a draw), the action
+/// is a = μ + n, n_j ~ N(0, `noise.std[j]`²), and the step's score is added to `score`
+/// (overwritten; length P + A): (∂μ/∂θ)ᵀ (a − μ)/σ² into the first P entries (through
+/// [`Policy::backprop`]), ((a_j − μ_j)² − σ_j²)/σ_j³ into the last A. Unperturbed steps
+/// play a = μ and add nothing. The draws come from `derive_seed(seed, ActionNoise, 0)`.
+/// No allocation.
+pub fn rollout_explored(
+    env: &mut dyn Env,
+    policy: &mut dyn Policy,
+    params: &[f64],
+    seed: u64,
+    noise: &ActionNoise,
+    scratch: &mut Scratch,
+    score: &mut [f64],
+) -> Episode {
+    debug_assert_eq!(score.len(), params.len() + noise.std.len());
+    score.fill(0.0);
+    let (score_theta, score_sigma) = score.split_at_mut(params.len());
+    let mut rng = rng_from_seed(derive_seed(seed, Stream::ActionNoise, 0));
+    policy.reset();
+    env.reset(Some(seed), &mut scratch.obs);
+    let mut ret = 0.0;
+    let mut steps = 0;
+    loop {
+        policy.act(params, &scratch.obs, &mut scratch.mean);
+        if noise.prob >= 1.0 || rng.random::<f64>() < noise.prob {
+            let dims = noise.std.iter().zip(score_sigma.iter_mut());
+            let bufs = scratch.action.iter_mut().zip(&scratch.mean);
+            for ((&sigma, ds), ((a, mu), da)) in dims.zip(bufs.zip(&mut scratch.d_action)) {
+                let n = sigma * standard_normal(&mut rng);
+                *a = mu + n;
+                *da = n / (sigma * sigma);
+                *ds += (n * n - sigma * sigma) / (sigma * sigma * sigma);
+            }
+            policy.backprop(
+                params,
+                &scratch.obs,
+                &scratch.mean,
+                &scratch.d_action,
+                score_theta,
+            );
+        } else {
+            scratch.action.copy_from_slice(&scratch.mean);
+        }
+        let t = env.step(&scratch.action, &mut scratch.obs);
+        ret += t.reward;
+        steps += 1;
+        if t.done() {
+            return Episode { ret, steps };
+        }
+    }
+}
+
 /// Evaluates whole populations.
 pub trait Evaluator: Send {
     /// Plays candidate `i` with episode seed `seeds[i]` and writes its return to
     /// `returns[i]`. `seeds` and `returns` have one entry per candidate.
     fn evaluate(&mut self, pop: &Population, seeds: &[u64], returns: &mut [f64]) -> Result<()>;
+    /// [`evaluate`](Evaluator::evaluate) for populations that may carry
+    /// [`ActionNoise`]: then candidate `i` is played with [`rollout_explored`] and its
+    /// score written to row `i` of `scores` (`pop.len() ×` [`Population::score_dim`],
+    /// row-major); without noise `scores` is empty and this is `evaluate`. The default
+    /// rejects noisy populations.
+    fn evaluate_scored(
+        &mut self,
+        pop: &Population,
+        seeds: &[u64],
+        returns: &mut [f64],
+        scores: &mut [f64],
+    ) -> Result<()> {
+        let _ = scores;
+        if pop.action_noise().is_some() {
+            return Err(Error::invalid(
+                "strategy",
+                "this evaluator cannot play action noise (REINFORCE, eNAC)",
+            ));
+        }
+        self.evaluate(pop, seeds, returns)
+    }
 }
 
 /// One environment and one policy, candidates in order on the calling thread.
@@ -103,7 +223,34 @@ impl SequentialEvaluator {
 
 impl Evaluator for SequentialEvaluator {
     fn evaluate(&mut self, pop: &Population, seeds: &[u64], returns: &mut [f64]) -> Result<()> {
+        self.evaluate_scored(pop, seeds, returns, &mut [])
+    }
+
+    fn evaluate_scored(
+        &mut self,
+        pop: &Population,
+        seeds: &[u64],
+        returns: &mut [f64],
+        scores: &mut [f64],
+    ) -> Result<()> {
         debug_assert_eq!(pop.len(), seeds.len());
+        if let Some(noise) = pop.action_noise() {
+            check_noise(pop, noise, &self.scratch, scores.len())?;
+            let rows = scores.chunks_exact_mut(pop.score_dim());
+            for (((params, &seed), r), score) in pop.rows().zip(seeds).zip(returns).zip(rows) {
+                *r = rollout_explored(
+                    self.env.as_mut(),
+                    self.policy.as_mut(),
+                    params,
+                    seed,
+                    noise,
+                    &mut self.scratch,
+                    score,
+                )
+                .ret;
+            }
+            return Ok(());
+        }
         for ((params, &seed), r) in pop.rows().zip(seeds).zip(returns.iter_mut()) {
             *r = rollout(
                 self.env.as_mut(),

@@ -4,7 +4,7 @@ use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
-use super::{Evaluator, Scratch, rollout};
+use super::{Evaluator, Scratch, check_noise, rollout, rollout_explored};
 use crate::Result;
 use crate::env::{Env, MakeEnv};
 use crate::policy::{Policy, PolicySpec};
@@ -38,39 +38,84 @@ impl RayonEvaluator {
     }
 }
 
+impl RayonEvaluator {
+    /// Runs `play` on this thread's worker (made on first use).
+    fn with_worker<T>(&self, threads: usize, play: impl FnOnce(&mut Worker) -> T) -> T {
+        let slot = rayon::current_thread_index().unwrap_or(threads - 1);
+        let mut guard = self.workers[slot].lock().unwrap_or_else(|e| e.into_inner());
+        let w = guard.get_or_insert_with(|| {
+            let env = self.make.make();
+            let policy = self
+                .spec
+                .build(env.observation_space().dim(), env.action_space().dim());
+            let scratch = Scratch::for_env(env.as_ref());
+            Worker {
+                env,
+                policy,
+                scratch,
+            }
+        });
+        play(w)
+    }
+}
+
 impl Evaluator for RayonEvaluator {
     fn evaluate(&mut self, pop: &Population, seeds: &[u64], returns: &mut [f64]) -> Result<()> {
+        self.evaluate_scored(pop, seeds, returns, &mut [])
+    }
+
+    fn evaluate_scored(
+        &mut self,
+        pop: &Population,
+        seeds: &[u64],
+        returns: &mut [f64],
+        scores: &mut [f64],
+    ) -> Result<()> {
         let threads = rayon::current_num_threads() + 1;
         if self.workers.len() < threads {
             self.workers.resize_with(threads, || Mutex::new(None));
         }
-        let (make, spec, workers) = (&self.make, &self.spec, &self.workers);
+        let this = &*self;
+        let Some(noise) = pop.action_noise() else {
+            returns
+                .par_iter_mut()
+                .zip(seeds.par_iter())
+                .enumerate()
+                .for_each(|(i, (r, &seed))| {
+                    *r = this.with_worker(threads, |w| {
+                        rollout(
+                            w.env.as_mut(),
+                            w.policy.as_mut(),
+                            pop.row(i),
+                            seed,
+                            &mut w.scratch,
+                        )
+                        .ret
+                    });
+                });
+            return Ok(());
+        };
+        this.with_worker(threads, |w| {
+            check_noise(pop, noise, &w.scratch, scores.len())
+        })?;
         returns
             .par_iter_mut()
             .zip(seeds.par_iter())
+            .zip(scores.par_chunks_mut(pop.score_dim()))
             .enumerate()
-            .for_each(|(i, (r, &seed))| {
-                let slot = rayon::current_thread_index().unwrap_or(threads - 1);
-                let mut guard = workers[slot].lock().unwrap_or_else(|e| e.into_inner());
-                let w = guard.get_or_insert_with(|| {
-                    let env = make.make();
-                    let policy =
-                        spec.build(env.observation_space().dim(), env.action_space().dim());
-                    let scratch = Scratch::for_env(env.as_ref());
-                    Worker {
-                        env,
-                        policy,
-                        scratch,
-                    }
+            .for_each(|(i, ((r, &seed), score))| {
+                *r = this.with_worker(threads, |w| {
+                    rollout_explored(
+                        w.env.as_mut(),
+                        w.policy.as_mut(),
+                        pop.row(i),
+                        seed,
+                        noise,
+                        &mut w.scratch,
+                        score,
+                    )
+                    .ret
                 });
-                *r = rollout(
-                    w.env.as_mut(),
-                    w.policy.as_mut(),
-                    pop.row(i),
-                    seed,
-                    &mut w.scratch,
-                )
-                .ret;
             });
         Ok(())
     }

@@ -30,7 +30,7 @@ use crate::env::MakeEnv;
 use crate::eval::{Evaluator, SequentialEvaluator};
 use crate::policy::{ParamInit, PolicySpec};
 use crate::rng::{Stream, derive_seed, rng_from_seed};
-use crate::strategy::StrategyConfig;
+use crate::strategy::{StrategyConfig, TaskInfo};
 use crate::train::{Observer, RunHistory, TrainConfig, train};
 use crate::{Error, Result};
 
@@ -134,7 +134,7 @@ impl<E: MakeEnv> ExperimentConfig<E> {
                 ));
             }
             arm.strategy
-                .build(&vec![0.0; dim], env.max_return())
+                .build(&vec![0.0; dim], &TaskInfo::of(env.as_ref()))
                 .map_err(|e| e.in_field(&format!("arms[{i}]")))?;
         }
         Ok(())
@@ -257,7 +257,9 @@ pub fn run_one<E: MakeEnv>(
         dim,
         &mut rng_from_seed(derive_seed(run_seed, Stream::Init, 0)),
     );
-    let mut strategy = cfg.arms[arm].strategy.build(&init, env.max_return())?;
+    let mut strategy = cfg.arms[arm]
+        .strategy
+        .build(&init, &TaskInfo::of(env.as_ref()))?;
     let mut rng = rng_from_seed(derive_seed(run_seed, Stream::Strategy, 0));
     train(
         strategy.as_mut(),

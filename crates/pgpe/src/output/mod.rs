@@ -29,7 +29,7 @@ use crate::{Error, Result};
 pub use csv::{read_curves, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
-pub use plot::{DEFAULT_Y_LABEL, X_LABEL, plot_curves, plot_curves_with};
+pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
 
 /// File name of the aggregated curves.
 pub const CURVES_CSV: &str = "curves.csv";

@@ -28,8 +28,10 @@ const FONT: &str = "sans-serif";
 /// DejaVu Sans (see `assets/DejaVuSans-LICENSE.txt`).
 const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 
-/// Registers the embedded font once; later calls return the first outcome.
-fn ensure_font() -> std::result::Result<(), String> {
+/// Registers the embedded DejaVu Sans with plotters under the family name `"sans-serif"`,
+/// once; later calls return the first outcome. Other drawing code (the environments'
+/// pictures) calls it before writing text.
+pub fn ensure_font() -> std::result::Result<(), String> {
     static REGISTERED: OnceLock<std::result::Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {

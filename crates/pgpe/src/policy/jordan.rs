@@ -13,6 +13,16 @@
 //! θ = [W₁ (row-major), b₁, W₂ (row-major), b₂], P = H(O+A) + H + AH + A.
 //! The context is the policy's episode state: [`Policy::reset`] zeroes it.
 //!
+//! [`Policy::backprop`] is truncated at one step: the fed-back context y_{t−1} is a
+//! constant input, so with g = d_y ⊙ act′ and d_h = W₂ᵀg ⊙ (1 − h²):
+//!
+//! ```text
+//! dW₂ += g h_tᵀ,  db₂ += g,  dW₁ += d_h x_tᵀ,  db₁ += d_h
+//! ```
+//!
+//! The exact gradient through time would add the path through y_{t−1}; the truncated one
+//! keeps the per-step cost O(P) with no history, and is what REINFORCE and eNAC use here.
+//!
 //! ## References
 //! 1. M. Jordan, "Attractor dynamics and parallelism in a connectionist sequential
 //!    machine", Proc. 8th Annual Conf. of the Cognitive Science Society, 1986.
@@ -26,8 +36,10 @@ pub struct Jordan {
     act_dim: usize,
     hidden: usize,
     output: Activation,
-    /// `[obs, previous output]`.
+    /// `x_t = [obs, previous output]` of the last step (kept for backprop).
     input: Vec<f64>,
+    /// The last output y_t, fed back at the next step.
+    context: Vec<f64>,
     h: Vec<f64>,
 }
 
@@ -41,6 +53,7 @@ impl Jordan {
             hidden,
             output,
             input: vec![0.0; obs_dim + act_dim],
+            context: vec![0.0; act_dim],
             h: vec![0.0; hidden],
         }
     }
@@ -53,13 +66,14 @@ impl Policy for Jordan {
     }
 
     fn reset(&mut self) {
-        self.input[self.obs_dim..].fill(0.0);
+        self.context.fill(0.0);
     }
 
     fn act(&mut self, params: &[f64], obs: &[f64], action: &mut [f64]) {
         debug_assert_eq!(params.len(), self.num_params());
         let n_in = self.obs_dim + self.act_dim;
         self.input[..self.obs_dim].copy_from_slice(obs);
+        self.input[self.obs_dim..].copy_from_slice(&self.context);
         let (w1, rest) = params.split_at(self.hidden * n_in);
         let (b1, rest) = rest.split_at(self.hidden);
         let (w2, b2) = rest.split_at(self.act_dim * self.hidden);
@@ -73,7 +87,42 @@ impl Policy for Jordan {
             let s: f64 = row.iter().zip(&self.h).map(|(w, x)| w * x).sum();
             *a = self.output.apply(s + b2[j]);
         }
-        self.input[self.obs_dim..].copy_from_slice(action);
+        self.context.copy_from_slice(action);
+    }
+
+    /// One-step truncated back-propagation (module doc); `obs` is already in the stored
+    /// input x_t of the last step.
+    fn backprop(
+        &mut self,
+        params: &[f64],
+        _obs: &[f64],
+        action: &[f64],
+        d_action: &[f64],
+        d_params: &mut [f64],
+    ) {
+        debug_assert_eq!(d_params.len(), self.num_params());
+        let (n_in, hid) = (self.obs_dim + self.act_dim, self.hidden);
+        let w2 = &params[hid * n_in + hid..hid * n_in + hid + self.act_dim * hid];
+        let (dw1, rest) = d_params.split_at_mut(hid * n_in);
+        let (db1, rest) = rest.split_at_mut(hid);
+        let (dw2, db2) = rest.split_at_mut(self.act_dim * hid);
+        let out = self.output;
+        let g = |j: usize| d_action[j] * out.derivative_from_output(action[j]);
+        for j in 0..self.act_dim {
+            let gj = g(j);
+            db2[j] += gj;
+            for (d, h) in dw2[j * hid..(j + 1) * hid].iter_mut().zip(&self.h) {
+                *d += gj * h;
+            }
+        }
+        for (k, &h) in self.h.iter().enumerate() {
+            let dh: f64 = (0..self.act_dim).map(|j| g(j) * w2[j * hid + k]).sum();
+            let gk = dh * (1.0 - h * h);
+            db1[k] += gk;
+            for (d, x) in dw1[k * n_in..(k + 1) * n_in].iter_mut().zip(&self.input) {
+                *d += gk * x;
+            }
+        }
     }
 }
 

@@ -48,6 +48,29 @@ impl Policy for Linear {
             *a = self.output.apply(s);
         }
     }
+
+    /// ∂y_j/∂W_ji = act′·obs_i, ∂y_j/∂b_j = act′ (act′ = 1, or 1 − y_j² for tanh).
+    fn backprop(
+        &mut self,
+        _params: &[f64],
+        obs: &[f64],
+        action: &[f64],
+        d_action: &[f64],
+        d_params: &mut [f64],
+    ) {
+        debug_assert_eq!(d_params.len(), self.num_params());
+        let (dw, db) = d_params.split_at_mut(self.act_dim * self.obs_dim);
+        for (j, (&y, &d)) in action.iter().zip(d_action).enumerate() {
+            let g = d * self.output.derivative_from_output(y);
+            let row = &mut dw[j * self.obs_dim..(j + 1) * self.obs_dim];
+            for (w, x) in row.iter_mut().zip(obs) {
+                *w += g * x;
+            }
+            if self.bias {
+                db[j] += g;
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -31,6 +31,21 @@ pub trait Policy: Send {
     fn reset(&mut self);
     /// Writes `F_θ(obs)` into `action` and advances the episode state.
     fn act(&mut self, params: &[f64], obs: &[f64], action: &mut [f64]);
+    /// Back-propagates through the last [`act`](Policy::act): accumulates
+    /// `d_params += (∂F_θ(obs)/∂θ)ᵀ · d_action`. `params`, `obs` and `action` must be the
+    /// arguments of that call and what it wrote; `d_params` has [`num_params`] entries,
+    /// `d_action` one per action. A recurrent policy truncates at one step: its fed-back
+    /// state is treated as a constant input (see [`Jordan`]). No allocation.
+    ///
+    /// [`num_params`]: Policy::num_params
+    fn backprop(
+        &mut self,
+        params: &[f64],
+        obs: &[f64],
+        action: &[f64],
+        d_action: &[f64],
+        d_params: &mut [f64],
+    );
 }
 
 /// The output nonlinearity of a controller.
@@ -51,6 +66,15 @@ impl Activation {
         match self {
             Activation::Linear => x,
             Activation::Tanh => x.tanh(),
+        }
+    }
+
+    /// The derivative dy/dx expressed through the output y: 1 (linear), 1 − y² (tanh).
+    #[inline]
+    pub fn derivative_from_output(self, y: f64) -> f64 {
+        match self {
+            Activation::Linear => 1.0,
+            Activation::Tanh => 1.0 - y * y,
         }
     }
 }

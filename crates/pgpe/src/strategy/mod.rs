@@ -9,7 +9,7 @@
 //! use pgpe::prelude::*;
 //!
 //! // Maximise −‖θ − 1‖² with the paper's PGPE (symmetric sampling, one pair per update).
-//! let mut strategy = StrategyConfig::Pgpe(PgpeConfig::default()).build(&[0.0; 3], None)?;
+//! let mut strategy = StrategyConfig::Pgpe(PgpeConfig::default()).build(&[0.0; 3], &TaskInfo::default())?;
 //! let mut rng = pgpe::rng::rng_from_seed(1);
 //! let mut pop = Population::new();
 //! for _ in 0..300 {
@@ -24,21 +24,35 @@
 //! # Ok::<(), pgpe::Error>(())
 //! ```
 
+pub mod enac;
+pub mod es;
+pub mod explore;
 pub mod kernels;
 pub mod pgpe;
+pub mod reinforce;
+pub mod spsa;
 
 use serde::{Deserialize, Serialize};
 
 use crate::rng::Rng;
 use crate::{Error, Result};
+pub use enac::{Enac, EnacConfig};
+pub use es::{Es, EsConfig, EsVariant, Selection};
+pub use explore::ActionNoise;
 pub use pgpe::{Normalization, Pgpe, PgpeConfig, SigmaUpdate};
+pub use reinforce::{Reinforce, ReinforceConfig};
+pub use spsa::{Gradient, Sampling, Spsa, SpsaConfig};
 
 /// The candidates of one generation: a `len × dim` row-major matrix of parameter vectors,
-/// owned by the caller and reused across generations (no allocation once sized).
+/// owned by the caller and reused across generations (no allocation once sized), and,
+/// for the action-space strategies (REINFORCE, eNAC), the [`ActionNoise`] every candidate
+/// is played with.
 #[derive(Clone, Debug, Default)]
 pub struct Population {
     dim: usize,
     params: Vec<f64>,
+    noise: ActionNoise,
+    noisy: bool,
 }
 
 impl Population {
@@ -47,10 +61,33 @@ impl Population {
         Population::default()
     }
 
-    /// Resizes to `len` candidates of dimension `dim` (contents unspecified afterwards).
+    /// Resizes to `len` candidates of dimension `dim` (contents unspecified afterwards)
+    /// and clears the action noise.
     pub fn resize(&mut self, len: usize, dim: usize) {
         self.dim = dim;
         self.params.resize(len * dim, 0.0);
+        self.noisy = false;
+    }
+
+    /// Plays every candidate with Gaussian action noise of standard deviations `std` (one
+    /// per action dimension), applied at each step with probability `prob`; call after
+    /// [`resize`](Population::resize). Reuses the buffer.
+    pub fn set_action_noise(&mut self, std: &[f64], prob: f64) {
+        self.noise.std.clear();
+        self.noise.std.extend_from_slice(std);
+        self.noise.prob = prob;
+        self.noisy = true;
+    }
+
+    /// The action noise, if the candidates are played with one.
+    pub fn action_noise(&self) -> Option<&ActionNoise> {
+        self.noisy.then_some(&self.noise)
+    }
+
+    /// Length of each candidate's score row: `dim + A` with action noise (the scores with
+    /// respect to θ, then to the A standard deviations), 0 without.
+    pub fn score_dim(&self) -> usize {
+        self.action_noise().map_or(0, |n| self.dim + n.std.len())
     }
 
     /// Number of candidates.
@@ -114,7 +151,16 @@ pub trait Strategy: Send {
     /// Learns from one return per candidate of the last `ask`, in the same order.
     /// Errors: [`Error::TellBeforeAsk`], [`Error::BatchMismatch`], or
     /// [`Error::NonFiniteReturn`] for a NaN/infinite return (the state is then unchanged).
+    /// Strategies that put [`ActionNoise`] into the population need score rows and fail
+    /// here with [`Error::ScoreMismatch`]: use [`tell_scored`](Strategy::tell_scored).
     fn tell(&mut self, returns: &[f64]) -> Result<()>;
+    /// [`tell`](Strategy::tell) with the episodes' score rows (`returns.len() ×
+    /// `[`Population::score_dim`], row-major, as the evaluators write them). The default
+    /// ignores `scores` (parameter-space strategies).
+    fn tell_scored(&mut self, returns: &[f64], scores: &[f64]) -> Result<()> {
+        let _ = scores;
+        self.tell(returns)
+    }
     /// The current centre of the search (μ for PGPE).
     fn center(&self) -> &[f64];
     /// Diagnostics.
@@ -138,12 +184,50 @@ pub(crate) fn check_returns(expected: Option<usize>, returns: &[f64]) -> Result<
     Ok(())
 }
 
+/// What a strategy may need to know about the task it searches for.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskInfo {
+    /// The action dimension A: REINFORCE and eNAC learn one exploration parameter per
+    /// action (default: 1; parameter-space strategies ignore it).
+    pub act_dim: usize,
+    /// The known maximum return r_max, needed by `normalization = "known_max"`
+    /// (default: none).
+    pub max_return: Option<f64>,
+}
+
+impl Default for TaskInfo {
+    fn default() -> Self {
+        TaskInfo {
+            act_dim: 1,
+            max_return: None,
+        }
+    }
+}
+
+impl TaskInfo {
+    /// The action dimension and known maximum return of `env`.
+    pub fn of(env: &dyn crate::env::Env) -> Self {
+        TaskInfo {
+            act_dim: env.action_space().dim(),
+            max_return: env.max_return(),
+        }
+    }
+}
+
 /// Which strategy to build, with its settings; serde tag `kind`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StrategyConfig {
     /// Parameter-exploring Policy Gradients (the paper's method).
     Pgpe(PgpeConfig),
+    /// Episodic REINFORCE with action-space exploration (Williams 1992).
+    Reinforce(ReinforceConfig),
+    /// Episodic Natural Actor-Critic with action-space exploration (Peters & Schaal 2008).
+    Enac(EnacConfig),
+    /// SPSA (Spall 1998, Eq. 16) and its Section 4.1 variants (LikeGrad, LocExp).
+    Spsa(SpsaConfig),
+    /// Evolution strategies (Section 4.2): ES Original, ES Derandom, ES Gradient (Eq. 17).
+    Es(EsConfig),
 }
 
 impl Default for StrategyConfig {
@@ -156,13 +240,23 @@ impl StrategyConfig {
     /// One default configuration of every strategy kind (for `pgpe list` and the
     /// conformance tests).
     pub fn all_defaults() -> Vec<StrategyConfig> {
-        vec![StrategyConfig::Pgpe(PgpeConfig::default())]
+        vec![
+            StrategyConfig::Pgpe(PgpeConfig::default()),
+            StrategyConfig::Reinforce(ReinforceConfig::default()),
+            StrategyConfig::Enac(EnacConfig::default()),
+            StrategyConfig::Spsa(SpsaConfig::default()),
+            StrategyConfig::Es(EsConfig::default()),
+        ]
     }
 
     /// The serde tag of the kind (`"pgpe"`).
     pub fn kind(&self) -> &'static str {
         match self {
             StrategyConfig::Pgpe(_) => "pgpe",
+            StrategyConfig::Reinforce(_) => "reinforce",
+            StrategyConfig::Enac(_) => "enac",
+            StrategyConfig::Spsa(_) => "spsa",
+            StrategyConfig::Es(_) => "es",
         }
     }
 
@@ -170,19 +264,37 @@ impl StrategyConfig {
     pub fn validate(&self) -> Result<()> {
         match self {
             StrategyConfig::Pgpe(c) => c.validate(),
+            StrategyConfig::Reinforce(c) => c.validate(),
+            StrategyConfig::Enac(c) => c.validate(),
+            StrategyConfig::Spsa(c) => c.validate(),
+            StrategyConfig::Es(c) => c.validate(),
         }
         .map_err(|e| e.in_field("strategy"))
     }
 
-    /// Builds the strategy starting at `init`; `max_return` is the environment's known
-    /// maximum return (needed by `normalization = "known_max"`).
-    pub fn build(&self, init: &[f64], max_return: Option<f64>) -> Result<Box<dyn Strategy>> {
+    /// Builds the strategy starting at `init` for a task described by `task`.
+    pub fn build(&self, init: &[f64], task: &TaskInfo) -> Result<Box<dyn Strategy>> {
         self.validate()?;
+        let (act_dim, max_return) = (task.act_dim, task.max_return);
         Ok(match self {
+            StrategyConfig::Reinforce(c) => Box::new(
+                Reinforce::new(c.clone(), init.to_vec(), act_dim)
+                    .map_err(|e| e.in_field("strategy"))?,
+            ),
+            StrategyConfig::Enac(c) => Box::new(
+                Enac::new(c.clone(), init.to_vec(), act_dim).map_err(|e| e.in_field("strategy"))?,
+            ),
             StrategyConfig::Pgpe(c) => Box::new(
                 Pgpe::new(c.clone(), init.to_vec(), max_return)
                     .map_err(|e| e.in_field("strategy"))?,
             ),
+            StrategyConfig::Spsa(c) => Box::new(
+                Spsa::new(c.clone(), init.to_vec(), max_return)
+                    .map_err(|e| e.in_field("strategy"))?,
+            ),
+            StrategyConfig::Es(c) => {
+                Box::new(Es::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
+            }
         })
     }
 }

@@ -158,17 +158,14 @@ impl PgpeConfig {
 #[derive(Clone, Debug)]
 pub struct Pgpe {
     config: PgpeConfig,
-    scale: Scale,
     mu: Vec<f64>,
     sigma: Vec<f64>,
     /// The perturbations of the last ask: one row of length P per sample (or per pair).
     eps: Vec<f64>,
     /// Candidates of the last ask not yet told.
     pending: Option<usize>,
-    baseline: Option<f64>,
-    best: Option<f64>,
-    delta_mu: Vec<f64>,
-    delta_sigma: Vec<f64>,
+    /// b, m and the update of Algorithm 1.
+    learner: LikelihoodUpdate,
 }
 
 impl Pgpe {
@@ -176,27 +173,7 @@ impl Pgpe {
     /// > 0) for [`Normalization::KnownMax`]; errors name the field.
     pub fn new(config: PgpeConfig, init: Vec<f64>, max_return: Option<f64>) -> Result<Self> {
         config.validate()?;
-        let scale = match config.normalization {
-            Normalization::Adaptive => Scale::Adaptive,
-            Normalization::None => Scale::None,
-            Normalization::KnownMax => match max_return {
-                Some(r) if r.is_finite() && r > 0.0 => Scale::KnownMax(r),
-                Some(r) => {
-                    return Err(Error::invalid(
-                        "normalization",
-                        format!(
-                            "known_max needs a maximum return > 0, the environment reports {r}"
-                        ),
-                    ));
-                }
-                None => {
-                    return Err(Error::invalid(
-                        "normalization",
-                        "known_max needs an environment with a known maximum return",
-                    ));
-                }
-            },
-        };
+        let scale = scale_for(config.normalization, max_return)?;
         let dim = init.len();
         let directions = if config.symmetric {
             config.samples / 2
@@ -206,13 +183,9 @@ impl Pgpe {
         Ok(Pgpe {
             sigma: vec![config.sigma_init; dim],
             eps: vec![0.0; directions * dim],
-            scale,
+            learner: LikelihoodUpdate::new(dim, scale, true),
             mu: init,
             pending: None,
-            baseline: None,
-            best: None,
-            delta_mu: vec![0.0; dim],
-            delta_sigma: vec![0.0; dim],
             config,
         })
     }
@@ -226,12 +199,164 @@ impl Pgpe {
     pub fn config(&self) -> &PgpeConfig {
         &self.config
     }
+}
 
-    fn allow_sigma(&self, f: f64) -> bool {
-        match self.config.sigma_update {
-            SigmaUpdate::PositiveOnly => f > 0.0,
-            SigmaUpdate::Always => true,
+/// The return scaling of a [`Normalization`]; `max_return` is the environment's known
+/// maximum return, required (and > 0) for [`Normalization::KnownMax`].
+pub(crate) fn scale_for(normalization: Normalization, max_return: Option<f64>) -> Result<Scale> {
+    Ok(match normalization {
+        Normalization::Adaptive => Scale::Adaptive,
+        Normalization::None => Scale::None,
+        Normalization::KnownMax => match max_return {
+            Some(r) if r.is_finite() && r > 0.0 => Scale::KnownMax(r),
+            Some(r) => {
+                return Err(Error::invalid(
+                    "normalization",
+                    format!("known_max needs a maximum return > 0, the environment reports {r}"),
+                ));
+            }
+            None => {
+                return Err(Error::invalid(
+                    "normalization",
+                    "known_max needs an environment with a known maximum return",
+                ));
+            }
+        },
+    })
+}
+
+/// Draws the perturbations εₖ = σ ⊙ zₖ, z ~ N(0, I), one row of `eps` per sample (or
+/// pair), and writes the candidates to `pop` in PGPE's order (μ+ε₁, μ−ε₁, … with
+/// symmetric sampling, μ+ε₁, μ+ε₂, … without). Shared with SPSA's Gaussian variants
+/// and ES Gradient, so that their draws are PGPE's draws.
+pub(crate) fn ask_gaussian(
+    rng: &mut Rng,
+    mu: &[f64],
+    sigma: &[f64],
+    symmetric: bool,
+    eps: &mut [f64],
+    pop: &mut Population,
+) {
+    let dim = mu.len();
+    let directions = eps.len().checked_div(dim).unwrap_or(0);
+    pop.resize(
+        if symmetric {
+            2 * directions
+        } else {
+            directions
+        },
+        dim,
+    );
+    for (k, eps) in eps.chunks_exact_mut(dim.max(1)).enumerate() {
+        for (e, s) in eps.iter_mut().zip(sigma) {
+            *e = s * standard_normal(rng);
         }
+        if symmetric {
+            for ((p, m), e) in pop.row_mut(2 * k).iter_mut().zip(mu).zip(&*eps) {
+                *p = m + e;
+            }
+            for ((p, m), e) in pop.row_mut(2 * k + 1).iter_mut().zip(mu).zip(&*eps) {
+                *p = m - e;
+            }
+        } else {
+            for ((p, m), e) in pop.row_mut(k).iter_mut().zip(mu).zip(&*eps) {
+                *p = m + e;
+            }
+        }
+    }
+}
+
+/// The update of Algorithm 1 (Eqs. 11, 13–15) as a reusable piece: the baseline b, the
+/// best return m and the step accumulators. PGPE, SPSA's likelihood variants (Section
+/// 4.1) and ES Gradient (Eq. 17) all learn through [`LikelihoodUpdate::tell`], so SPSA
+/// LocExp is PGPE by construction.
+#[derive(Clone, Debug)]
+pub(crate) struct LikelihoodUpdate {
+    scale: Scale,
+    /// Whether σ follows Eq. 14/15 (false: σ is left as it is, set by the caller).
+    learn_sigma: bool,
+    baseline: Option<f64>,
+    best: Option<f64>,
+    delta_mu: Vec<f64>,
+    delta_sigma: Vec<f64>,
+}
+
+impl LikelihoodUpdate {
+    /// A learner for `dim` parameters with no baseline and no best return yet.
+    pub(crate) fn new(dim: usize, scale: Scale, learn_sigma: bool) -> Self {
+        LikelihoodUpdate {
+            scale,
+            learn_sigma,
+            baseline: None,
+            best: None,
+            delta_mu: vec![0.0; dim],
+            delta_sigma: vec![0.0; dim],
+        }
+    }
+
+    /// The moving-average baseline b, once seeded.
+    pub(crate) fn baseline(&self) -> Option<f64> {
+        self.baseline
+    }
+
+    /// The best single return m so far, once set.
+    pub(crate) fn best(&self) -> Option<f64> {
+        self.best
+    }
+
+    /// One update of μ (and σ if learned) from the perturbations `eps` of the last ask
+    /// (one row per sample, or per pair with `config.symmetric`) and their `returns`
+    /// (already checked). Uses `learning_rate`, `sigma_learning_rate`, `symmetric`,
+    /// `baseline_decay`, `sigma_update` and `min_sigma` of `config`.
+    pub(crate) fn tell(
+        &mut self,
+        config: &PgpeConfig,
+        eps: &[f64],
+        returns: &[f64],
+        mu: &mut [f64],
+        sigma: &mut [f64],
+    ) {
+        // m includes the current batch before the signals are formed (authors' code).
+        let batch_best = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let best = self.best.map_or(batch_best, |m| m.max(batch_best));
+        self.best = Some(best);
+        let batch_mean = returns.iter().sum::<f64>() / returns.len() as f64;
+        let Some(b) = self.baseline else {
+            // The first batch only seeds the baseline.
+            self.baseline = Some(batch_mean);
+            return;
+        };
+        let dim = mu.len();
+        let (a_mu, a_sigma) = (config.learning_rate, config.sigma_learning_rate);
+        let allow_sigma = |f: f64| {
+            self.learn_sigma
+                && match config.sigma_update {
+                    SigmaUpdate::PositiveOnly => f > 0.0,
+                    SigmaUpdate::Always => true,
+                }
+        };
+        for (k, eps) in eps.chunks_exact(dim.max(1)).enumerate() {
+            if config.symmetric {
+                let (rp, rm) = (returns[2 * k], returns[2 * k + 1]);
+                let f_mu = kernels::pair_mu_signal(rp, rm, best, self.scale);
+                kernels::add_mu_step(&mut self.delta_mu, eps, a_mu, f_mu);
+                let f_sigma = kernels::baseline_signal(0.5 * (rp + rm), b, best, self.scale);
+                if allow_sigma(f_sigma) {
+                    kernels::add_sigma_step(&mut self.delta_sigma, eps, sigma, a_sigma, f_sigma);
+                }
+            } else {
+                let f = kernels::baseline_signal(returns[k], b, best, self.scale);
+                kernels::add_mu_step(&mut self.delta_mu, eps, a_mu, f);
+                if allow_sigma(f) {
+                    kernels::add_sigma_step(&mut self.delta_sigma, eps, sigma, a_sigma, f);
+                }
+            }
+        }
+        kernels::apply_step(mu, &mut self.delta_mu);
+        if self.learn_sigma {
+            kernels::apply_sigma_step(sigma, &mut self.delta_sigma, config.min_sigma);
+        }
+        self.baseline = Some(kernels::ema(b, batch_mean, config.baseline_decay));
     }
 }
 
@@ -249,73 +374,17 @@ impl Strategy for Pgpe {
     }
 
     fn ask(&mut self, rng: &mut Rng, pop: &mut Population) {
-        let dim = self.mu.len();
-        pop.resize(self.config.samples, dim);
-        for (k, eps) in self.eps.chunks_exact_mut(dim.max(1)).enumerate() {
-            for (e, s) in eps.iter_mut().zip(&self.sigma) {
-                *e = s * standard_normal(rng);
-            }
-            if self.config.symmetric {
-                for ((p, m), e) in pop.row_mut(2 * k).iter_mut().zip(&self.mu).zip(&*eps) {
-                    *p = m + e;
-                }
-                for ((p, m), e) in pop.row_mut(2 * k + 1).iter_mut().zip(&self.mu).zip(&*eps) {
-                    *p = m - e;
-                }
-            } else {
-                for ((p, m), e) in pop.row_mut(k).iter_mut().zip(&self.mu).zip(&*eps) {
-                    *p = m + e;
-                }
-            }
-        }
+        let symmetric = self.config.symmetric;
+        ask_gaussian(rng, &self.mu, &self.sigma, symmetric, &mut self.eps, pop);
         self.pending = Some(self.config.samples);
     }
 
     fn tell(&mut self, returns: &[f64]) -> Result<()> {
         check_returns(self.pending, returns)?;
         self.pending = None;
-        // m includes the current batch before the signals are formed (authors' code).
-        let batch_best = returns.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let best = self.best.map_or(batch_best, |m| m.max(batch_best));
-        self.best = Some(best);
-        let batch_mean = returns.iter().sum::<f64>() / returns.len() as f64;
-        let Some(b) = self.baseline else {
-            // The first batch only seeds the baseline.
-            self.baseline = Some(batch_mean);
-            return Ok(());
-        };
-        let dim = self.mu.len();
-        let (a_mu, a_sigma) = (self.config.learning_rate, self.config.sigma_learning_rate);
-        for (k, eps) in self.eps.chunks_exact(dim.max(1)).enumerate() {
-            if self.config.symmetric {
-                let (rp, rm) = (returns[2 * k], returns[2 * k + 1]);
-                let f_mu = kernels::pair_mu_signal(rp, rm, best, self.scale);
-                kernels::add_mu_step(&mut self.delta_mu, eps, a_mu, f_mu);
-                let f_sigma = kernels::baseline_signal(0.5 * (rp + rm), b, best, self.scale);
-                if self.allow_sigma(f_sigma) {
-                    kernels::add_sigma_step(
-                        &mut self.delta_sigma,
-                        eps,
-                        &self.sigma,
-                        a_sigma,
-                        f_sigma,
-                    );
-                }
-            } else {
-                let f = kernels::baseline_signal(returns[k], b, best, self.scale);
-                kernels::add_mu_step(&mut self.delta_mu, eps, a_mu, f);
-                if self.allow_sigma(f) {
-                    kernels::add_sigma_step(&mut self.delta_sigma, eps, &self.sigma, a_sigma, f);
-                }
-            }
-        }
-        kernels::apply_step(&mut self.mu, &mut self.delta_mu);
-        kernels::apply_sigma_step(
-            &mut self.sigma,
-            &mut self.delta_sigma,
-            self.config.min_sigma,
-        );
-        self.baseline = Some(kernels::ema(b, batch_mean, self.config.baseline_decay));
+        let (mu, sigma) = (&mut self.mu, &mut self.sigma);
+        self.learner
+            .tell(&self.config, &self.eps, returns, mu, sigma);
         Ok(())
     }
 
@@ -326,8 +395,8 @@ impl Strategy for Pgpe {
     fn stats(&self) -> StrategyStats {
         StrategyStats {
             mean_sigma: Some(self.sigma.iter().sum::<f64>() / self.sigma.len().max(1) as f64),
-            baseline: self.baseline,
-            best: self.best,
+            baseline: self.learner.baseline(),
+            best: self.learner.best(),
         }
     }
 }

@@ -1,0 +1,544 @@
+//! # Pictures of learned behaviour
+//!
+//! What the paper's Figures 3 and 7 show: a learned controller replayed for one seeded
+//! episode and drawn as an animated GIF and a PNG strip of frames.
+//!
+//! * FlexCube: the cube in an oblique (cabinet) projection, viewed from the side of its
+//!   walking direction, with the floor and its grid, the trace of the centre of gravity
+//!   on the floor and the edge springs (blue, the commanded edges; grey, the fixed
+//!   diagonals); vertices touching the floor are green. The camera follows the cube
+//!   horizontally, so the floor grid moves under it.
+//! * Ship: left, the track on the sea (x east, y north) with the ship drawn at its heading,
+//!   green while on course (|h| < 5°, earning reward) and red otherwise, as the cargo
+//!   container of Figure 7; right, the heading over time with the ±5° band.
+//!
+//! A [`SavedController`] (the JSON of `pgpe train --save` and of an experiment's
+//! `best_<arm>.json`) holds everything needed: environment, controller, parameters.
+//! [`render`] writes `<kind>.gif` and `<kind>_strip.png` into a folder. Frames are a
+//! fixed number of evenly spaced steps ([`RenderOptions::frames`], default 60), so
+//! rendering takes well under a second whatever the episode length.
+
+use std::path::{Path, PathBuf};
+
+use pgpe::env::Env;
+use pgpe::policy::PolicySpec;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::config::EnvConfig;
+use crate::flexcube::{EDGES, FlexCube, SPRINGS};
+use crate::ship::{ON_COURSE, Ship};
+
+/// A trained controller and the configuration that produced it: what `pgpe train
+/// --save FILE` writes as JSON.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedController {
+    /// The environment.
+    pub env: EnvConfig,
+    /// The controller.
+    pub policy: PolicySpec,
+    /// The experiment seed of the training run (also the default replay seed).
+    pub seed: u64,
+    /// The run index within its experiment (0 for `pgpe train`).
+    #[serde(default)]
+    pub run: usize,
+    /// The strategy's final centre μ: the controller's parameters.
+    pub center: Vec<f64>,
+    /// The run's final mean return (mean of its last episodes), if finite.
+    pub final_mean: Option<f64>,
+    /// Episodes the run played.
+    pub episodes: u64,
+}
+
+impl SavedController {
+    /// Checks that the environment and controller validate and that `center` has the
+    /// controller's parameter count; errors name `env.*`, `policy.*` or `center`.
+    pub fn validate(&self) -> pgpe::Result<()> {
+        use pgpe::env::MakeEnv;
+        self.env.validate()?;
+        self.policy.validate()?;
+        let env = self.env.make();
+        let p = self
+            .policy
+            .num_params(env.observation_space().dim(), env.action_space().dim());
+        if self.center.len() != p {
+            return Err(pgpe::Error::invalid(
+                "center",
+                format!(
+                    "has {} values but the controller needs {p}",
+                    self.center.len()
+                ),
+            ));
+        }
+        if self.center.iter().any(|v| !v.is_finite()) {
+            return Err(pgpe::Error::invalid("center", "has a non-finite value"));
+        }
+        Ok(())
+    }
+}
+
+/// How many frames and how large.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Frames of the GIF, evenly spaced over the episode including its first and last
+    /// state (fewer if the episode is shorter) (default: 60).
+    pub frames: usize,
+    /// Panels of the PNG strip, evenly spaced like the frames (default: 6).
+    pub strip: usize,
+    /// Delay between GIF frames in milliseconds (default: 100).
+    pub delay_ms: u32,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            frames: 60,
+            strip: 6,
+            delay_ms: 100,
+        }
+    }
+}
+
+/// What [`render`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rendered {
+    /// The animated GIF.
+    pub gif: PathBuf,
+    /// The PNG strip.
+    pub strip: PathBuf,
+    /// Frames in the GIF.
+    pub frames: usize,
+    /// Panels in the strip.
+    pub panels: usize,
+    /// Size of one frame (and one strip panel) in pixels.
+    pub frame_size: (u32, u32),
+    /// The replayed episode's return.
+    pub episode_return: f64,
+    /// The replayed episode's length in steps.
+    pub steps: u32,
+}
+
+/// Panels per row of the PNG strip.
+pub const STRIP_COLUMNS: usize = 3;
+/// FlexCube frame size.
+const CUBE_SIZE: (u32, u32) = (480, 270);
+/// Ship frame size (two panels).
+const SHIP_SIZE: (u32, u32) = (640, 320);
+/// Font family registered by [`pgpe::output::ensure_font`].
+const FONT: &str = "sans-serif";
+
+/// One recorded episode: per step (state 0 = after reset) what the pictures need.
+enum Trace {
+    Cube {
+        /// Vertex positions per state.
+        pos: Vec<[[f64; 3]; 8]>,
+        /// Horizontal walking direction (unit vector in x–z) of the whole episode.
+        dir: [f64; 2],
+    },
+    Ship {
+        /// (x, y, heading, speed) per state.
+        states: Vec<[f64; 4]>,
+    },
+}
+
+impl Trace {
+    fn len(&self) -> usize {
+        match self {
+            Trace::Cube { pos, .. } => pos.len(),
+            Trace::Ship { states } => states.len(),
+        }
+    }
+}
+
+/// Plays one episode of `env` with `saved`'s controller from `env.reset(seed)`, calling
+/// `record(env)` after the reset and after every step; returns (return, steps).
+fn play<E: Env>(
+    env: &mut E,
+    saved: &SavedController,
+    seed: u64,
+    mut record: impl FnMut(&E),
+) -> (f64, u32) {
+    let (o, a) = (env.observation_space().dim(), env.action_space().dim());
+    let mut policy = saved.policy.build(o, a);
+    let (mut obs, mut act) = (vec![0.0; o], vec![0.0; a]);
+    policy.reset();
+    env.reset(Some(seed), &mut obs);
+    record(env);
+    let (mut ret, mut steps) = (0.0, 0);
+    loop {
+        policy.act(&saved.center, &obs, &mut act);
+        let t = env.step(&act, &mut obs);
+        ret += t.reward;
+        steps += 1;
+        record(env);
+        if t.done() {
+            return (ret, steps);
+        }
+    }
+}
+
+fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)> {
+    match &saved.env {
+        EnvConfig::Flexcube(c) => {
+            let mut env = FlexCube::new(c.clone())?;
+            let mut pos = Vec::new();
+            let (ret, steps) = play(&mut env, saved, seed, |e| pos.push(*e.positions()));
+            let cog = |p: &[[f64; 3]; 8]| {
+                let s = p.iter().fold([0.0; 2], |s, v| [s[0] + v[0], s[1] + v[2]]);
+                [s[0] / 8.0, s[1] / 8.0]
+            };
+            let (a, b) = (cog(&pos[0]), cog(&pos[pos.len() - 1]));
+            let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
+            let n = (dx * dx + dz * dz).sqrt();
+            let dir = if n > 1e-9 {
+                [dx / n, dz / n]
+            } else {
+                [1.0, 0.0]
+            };
+            Ok((Trace::Cube { pos, dir }, ret, steps))
+        }
+        EnvConfig::Ship(c) => {
+            let mut env = Ship::new(c.clone())?;
+            let mut states = Vec::new();
+            let (ret, steps) = play(&mut env, saved, seed, |e| {
+                let (p, s) = (e.position(), e.state());
+                states.push([p[0], p[1], s.heading, s.speed]);
+            });
+            Ok((Trace::Ship { states }, ret, steps))
+        }
+        EnvConfig::Cartpole(_) => Err(pgpe::Error::invalid(
+            "env.kind",
+            "pictures are drawn for `flexcube` and `ship`",
+        )),
+    }
+}
+
+/// `n` indices spread evenly over `0..len`, first and last included (all if fewer).
+fn pick(len: usize, n: usize) -> Vec<usize> {
+    if len <= n {
+        return (0..len).collect();
+    }
+    if n <= 1 {
+        return vec![len - 1];
+    }
+    (0..n).map(|i| i * (len - 1) / (n - 1)).collect()
+}
+
+/// Rows and columns of a strip of `n` panels: at most [`STRIP_COLUMNS`] per row.
+pub fn strip_grid(n: usize) -> (usize, usize) {
+    let cols = n.clamp(1, STRIP_COLUMNS);
+    (n.div_ceil(cols), cols)
+}
+
+/// Replays `saved` for one episode from `env.reset(seed)` and writes `<kind>.gif`
+/// (animated, `options.frames` frames) and `<kind>_strip.png` (`options.strip` panels,
+/// [`STRIP_COLUMNS`] per row, see [`strip_grid`]) into `dir`, creating it if needed.
+///
+/// Errors: [`pgpe::Error::InvalidConfig`] for an invalid or unsupported saved controller
+/// (cart-pole has no picture), [`pgpe::Error::Io`] naming the folder,
+/// [`pgpe::Error::Plot`] naming the image that could not be written.
+pub fn render(
+    saved: &SavedController,
+    seed: u64,
+    dir: &Path,
+    options: &RenderOptions,
+) -> pgpe::Result<Rendered> {
+    saved.validate()?;
+    if options.frames == 0 || options.strip == 0 {
+        return Err(pgpe::Error::invalid(
+            "frames",
+            "at least one frame and one strip panel are needed",
+        ));
+    }
+    let (trace, episode_return, steps) = record(saved, seed)?;
+    std::fs::create_dir_all(dir).map_err(|e| pgpe::Error::io(dir, e))?;
+    let (kind, size) = match trace {
+        Trace::Cube { .. } => ("flexcube", CUBE_SIZE),
+        Trace::Ship { .. } => ("ship", SHIP_SIZE),
+    };
+    let gif = dir.join(format!("{kind}.gif"));
+    let strip = dir.join(format!("{kind}_strip.png"));
+    let plot_err = |path: &Path| {
+        let path = path.to_path_buf();
+        move |message: String| pgpe::Error::Plot { path, message }
+    };
+    pgpe::output::ensure_font().map_err(plot_err(&gif))?;
+
+    let frames = pick(trace.len(), options.frames);
+    {
+        let root = BitMapBackend::gif(&gif, size, options.delay_ms)
+            .map_err(|e| plot_err(&gif)(e.to_string()))?
+            .into_drawing_area();
+        for &k in &frames {
+            draw(&root, &trace, k).map_err(plot_err(&gif))?;
+            root.present().map_err(|e| plot_err(&gif)(e.to_string()))?;
+        }
+    }
+    let panels = pick(trace.len(), options.strip);
+    {
+        let (rows, cols) = strip_grid(panels.len());
+        let pixels = (size.0 * cols as u32, size.1 * rows as u32);
+        let root = BitMapBackend::new(&strip, pixels).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| plot_err(&strip)(e.to_string()))?;
+        for (area, &k) in root.split_evenly((rows, cols)).iter().zip(&panels) {
+            draw(area, &trace, k).map_err(plot_err(&strip))?;
+        }
+        root.present()
+            .map_err(|e| plot_err(&strip)(e.to_string()))?;
+    }
+    Ok(Rendered {
+        gif,
+        strip,
+        frames: frames.len(),
+        panels: panels.len(),
+        frame_size: size,
+        episode_return,
+        steps,
+    })
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+fn draw(area: &Area<'_>, trace: &Trace, k: usize) -> Result<(), String> {
+    area.fill(&WHITE).map_err(|e| e.to_string())?;
+    match trace {
+        Trace::Cube { pos, dir } => draw_cube(area, pos, *dir, k),
+        Trace::Ship { states } => draw_ship(area, states, k),
+    }
+    .map_err(|e| e.to_string())
+}
+
+type DrawResult =
+    Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
+
+/// Cabinet projection factors of the depth axis (half length at 30°).
+const DEPTH_X: f64 = 0.5 * 0.866_025_403_784_438_6;
+const DEPTH_Y: f64 = 0.5 * 0.5;
+/// FlexCube view width in length units.
+const CUBE_VIEW: f64 = 110.0;
+/// Seconds per FlexCube step, for the clock.
+const CUBE_DT: f64 = crate::flexcube::DT;
+
+fn draw_cube(area: &Area<'_>, pos: &[[[f64; 3]; 8]], dir: [f64; 2], k: usize) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    let scale = f64::from(w) / CUBE_VIEW;
+    // Walking direction u and depth d in the floor plane.
+    let ud = |p: &[f64; 3]| {
+        (
+            p[0] * dir[0] + p[2] * dir[1],
+            -p[0] * dir[1] + p[2] * dir[0],
+        )
+    };
+    let cog = |p: &[[f64; 3]; 8]| {
+        let s = p
+            .iter()
+            .fold([0.0; 3], |s, v| [s[0] + v[0], s[1] + v[1], s[2] + v[2]]);
+        s.map(|x| x / 8.0)
+    };
+    // Floor: a band over the depths the cube visits (at least −25 to 25), with grid
+    // lines every 20 units.
+    let (d0, d1) = pos
+        .iter()
+        .flatten()
+        .fold((-25.0f64, 25.0f64), |(lo, hi), v| {
+            let d = ud(v).1;
+            (lo.min(d - 5.0), hi.max(d + 5.0))
+        });
+    // The floor line, raised so that the nearest depth stays in the picture.
+    let ground =
+        (f64::from(h) - 8.0 + scale * DEPTH_Y * d0).clamp(0.55 * f64::from(h), 0.78 * f64::from(h));
+    let centre = ud(&cog(&pos[k])).0;
+    let screen = |u: f64, y: f64, d: f64| -> (i32, i32) {
+        let x = f64::from(w) / 2.0 + scale * (u - centre + DEPTH_X * d);
+        let y = ground - scale * (y + DEPTH_Y * d);
+        (x.round() as i32, y.round() as i32)
+    };
+    let half = CUBE_VIEW;
+    area.draw(&Polygon::new(
+        vec![
+            screen(centre - half, 0.0, d0),
+            screen(centre + half, 0.0, d0),
+            screen(centre + half, 0.0, d1),
+            screen(centre - half, 0.0, d1),
+        ],
+        RGBColor(236, 236, 228).filled(),
+    ))?;
+    let first = ((centre - half) / 20.0).floor() as i64;
+    for g in first..=first + (2.0 * half / 20.0) as i64 + 1 {
+        let u = g as f64 * 20.0;
+        area.draw(&PathElement::new(
+            vec![screen(u, 0.0, d0), screen(u, 0.0, d1)],
+            RGBColor(190, 190, 180),
+        ))?;
+    }
+    // Start mark and the trace of the centre of gravity on the floor.
+    area.draw(&PathElement::new(
+        vec![screen(0.0, 0.0, d0), screen(0.0, 0.0, d1)],
+        RGBColor(120, 120, 120).stroke_width(2),
+    ))?;
+    let trace: Vec<(i32, i32)> = pos[..=k]
+        .iter()
+        .map(|p| {
+            let (u, d) = ud(&cog(p));
+            screen(u, 0.0, d)
+        })
+        .collect();
+    area.draw(&PathElement::new(trace, RED.stroke_width(2)))?;
+    let p = &pos[k];
+    let pts: Vec<(i32, i32)> = p
+        .iter()
+        .map(|v| {
+            let (u, d) = ud(v);
+            screen(u, v[1], d)
+        })
+        .collect();
+    // Shadow of the centre of gravity and the springs: diagonals light, edges blue.
+    for &(a, b) in &SPRINGS[EDGES.len()..] {
+        area.draw(&PathElement::new(
+            vec![pts[a], pts[b]],
+            RGBColor(200, 200, 210),
+        ))?;
+    }
+    for &(a, b) in &EDGES {
+        area.draw(&PathElement::new(
+            vec![pts[a], pts[b]],
+            RGBColor(31, 119, 180).stroke_width(3),
+        ))?;
+    }
+    for (v, &pt) in p.iter().zip(&pts) {
+        let colour = if v[1] < 1.0 {
+            RGBColor(44, 160, 44)
+        } else {
+            RGBColor(40, 40, 40)
+        };
+        area.draw(&Circle::new(pt, 4, colour.filled()))?;
+    }
+    let c = cog(p);
+    let (cu, cd) = ud(&c);
+    area.draw(&Circle::new(screen(cu, c[1], cd), 3, RED.filled()))?;
+    let walked = (c[0] * c[0] + c[2] * c[2]).sqrt();
+    area.draw(&Text::new(
+        format!("t = {:.1} s   distance {:.1}", k as f64 * CUBE_DT, walked),
+        (8, 6),
+        (FONT, 16).into_font().color(&BLACK),
+    ))?;
+    Ok(())
+}
+
+fn draw_ship(area: &Area<'_>, states: &[[f64; 4]], k: usize) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    let (left, right) = area.split_horizontally(w / 2);
+    let (pw, ph) = (f64::from(w / 2), f64::from(h));
+    let margin = 24.0;
+    // Left: the track, at one scale for the whole episode (equal axes).
+    let (mut x0, mut x1, mut y0, mut y1) = (-50.0f64, 50.0f64, -50.0f64, 50.0f64);
+    for s in states {
+        x0 = x0.min(s[0]);
+        x1 = x1.max(s[0]);
+        y0 = y0.min(s[1]);
+        y1 = y1.max(s[1]);
+    }
+    let scale = ((pw - 2.0 * margin) / (x1 - x0)).min((ph - 2.0 * margin - 14.0) / (y1 - y0));
+    let (cx, cy) = ((x0 + x1) / 2.0, (y0 + y1) / 2.0);
+    let sea = |x: f64, y: f64| -> (i32, i32) {
+        (
+            (pw / 2.0 + scale * (x - cx)).round() as i32,
+            (ph / 2.0 + 7.0 - scale * (y - cy)).round() as i32,
+        )
+    };
+    left.fill(&RGBColor(225, 238, 250))?;
+    left.draw(&PathElement::new(
+        states.iter().map(|s| sea(s[0], s[1])).collect::<Vec<_>>(),
+        RGBColor(170, 190, 215),
+    ))?;
+    left.draw(&PathElement::new(
+        states[..=k]
+            .iter()
+            .map(|s| sea(s[0], s[1]))
+            .collect::<Vec<_>>(),
+        RGBColor(31, 119, 180).stroke_width(2),
+    ))?;
+    let s = states[k];
+    let on_course = s[2].abs() < ON_COURSE;
+    let colour = if on_course {
+        RGBColor(44, 160, 44)
+    } else {
+        RGBColor(214, 39, 40)
+    };
+    // The ship: a triangle pointing along the heading (north = up), 12 px long.
+    let (sin, cos) = s[2].to_radians().sin_cos();
+    let (px, py) = sea(s[0], s[1]);
+    let tip = |f: f64, sdw: f64| {
+        (
+            px + (f * sin + sdw * cos).round() as i32,
+            py - (f * cos - sdw * sin).round() as i32,
+        )
+    };
+    left.draw(&Polygon::new(
+        vec![tip(12.0, 0.0), tip(-8.0, 6.0), tip(-8.0, -6.0)],
+        colour.filled(),
+    ))?;
+    left.draw(&Text::new(
+        format!("t = {:.0} s   v = {:.1}", k as f64 * crate::ship::DT, s[3]),
+        (8, 6),
+        (FONT, 15).into_font().color(&BLACK),
+    ))?;
+    // Right: heading over time with the ±5° band.
+    let n = states.len().max(2) - 1;
+    let hmax = states
+        .iter()
+        .map(|s| s[2].abs())
+        .fold(30.0f64, f64::max)
+        .min(180.0);
+    let plot = |t: usize, hd: f64| -> (i32, i32) {
+        (
+            (margin + (pw - 2.0 * margin) * t as f64 / n as f64).round() as i32,
+            (ph / 2.0 - (ph / 2.0 - margin) * hd / hmax).round() as i32,
+        )
+    };
+    right.draw(&Rectangle::new(
+        [plot(0, ON_COURSE), plot(n, -ON_COURSE)],
+        RGBColor(210, 240, 210).filled(),
+    ))?;
+    right.draw(&PathElement::new(
+        vec![plot(0, 0.0), plot(n, 0.0)],
+        RGBColor(150, 150, 150),
+    ))?;
+    right.draw(&PathElement::new(
+        states[..=k]
+            .iter()
+            .enumerate()
+            .map(|(t, s)| plot(t, s[2]))
+            .collect::<Vec<_>>(),
+        RGBColor(31, 119, 180).stroke_width(2),
+    ))?;
+    right.draw(&Circle::new(plot(k, s[2]), 4, colour.filled()))?;
+    right.draw(&Text::new(
+        format!("heading {:+.1}° (axis ±{hmax:.0}°)", s[2]),
+        (8, 6),
+        (FONT, 15).into_font().color(&BLACK),
+    ))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn picks_are_even_and_include_the_ends() {
+        assert_eq!(pick(5, 10), vec![0, 1, 2, 3, 4]);
+        assert_eq!(pick(2001, 3), vec![0, 1000, 2000]);
+        assert_eq!(pick(2001, 1), vec![2000]);
+        let p = pick(501, 60);
+        assert_eq!((p.len(), p[0], p[59]), (60, 0, 500));
+        assert!(p.windows(2).all(|w| w[0] < w[1]));
+        assert_eq!(strip_grid(1), (1, 1));
+        assert_eq!(strip_grid(3), (1, 3));
+        assert_eq!(strip_grid(4), (2, 3));
+        assert_eq!(strip_grid(6), (2, 3));
+    }
+}

@@ -1,0 +1,78 @@
+//! # Inner kernels of `pgpe::fast`: the normal samplers, ask, tell
+//!
+//! `cargo bench -p pgpe --bench kernels`. The sampler group compares, per f32 normal,
+//! rand_distr's Ziggurat on ChaCha8 (the project's generator) with the counter-based
+//! Philox4x32-10 + inverse-CDF sampler of `pgpe::fast::noise` (dispatched to AVX2 /
+//! AVX-512 when available, and its portable baseline-x86-64 build).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use pgpe::fast::noise::{CHUNK, NoiseStream};
+use pgpe::fast::{FastPgpe, FastPgpeConfig};
+use rand_distr::{Distribution, StandardNormal};
+
+fn sampler(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sampler");
+    g.throughput(Throughput::Elements(CHUNK as u64));
+    let mut out = [0f32; CHUNK];
+    let mut rng = pgpe::rng::rng_from_seed(1);
+    g.bench_function("ziggurat_chacha8_f32", |b| {
+        b.iter(|| {
+            for z in out.iter_mut() {
+                *z = StandardNormal.sample(&mut rng);
+            }
+            black_box(&out);
+        })
+    });
+    let s = NoiseStream::new(1, 0);
+    g.bench_function("philox_invcdf_f32", |b| {
+        b.iter(|| {
+            s.fill(black_box(3), 0, &mut out);
+            black_box(&out);
+        })
+    });
+    g.bench_function("philox_invcdf_f32_portable", |b| {
+        b.iter(|| {
+            s.fill_portable(black_box(3), 0, &mut out);
+            black_box(&out);
+        })
+    });
+    g.finish();
+}
+
+fn generation(c: &mut Criterion) {
+    let mut g = c.benchmark_group("generation");
+    for (n, p) in [(100usize, 100usize), (10_000, 200)] {
+        let cfg = FastPgpeConfig {
+            popsize: p,
+            ..FastPgpeConfig::default()
+        };
+        let mut es = FastPgpe::new(cfg, &vec![1.0; n], 0).expect("valid config");
+        let mut pop = es.new_population();
+        let fitness: Vec<f64> = (0..p).map(|i| ((i * 37) % p) as f64).collect();
+        g.throughput(Throughput::Elements((n * p) as u64));
+        g.bench_function(format!("ask_{n}x{p}"), |b| {
+            b.iter(|| es.ask(black_box(&mut pop)).expect("sized"))
+        });
+        g.bench_function(format!("ask_tell_{n}x{p}"), |b| {
+            b.iter(|| {
+                es.ask(&mut pop).expect("sized");
+                es.tell_population(&pop, black_box(&fitness))
+                    .expect("valid fitness");
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .without_plots()
+        .sample_size(20)
+        .warm_up_time(std::time::Duration::from_millis(300))
+        .measurement_time(std::time::Duration::from_secs(1));
+    targets = sampler, generation
+}
+criterion_main!(benches);
