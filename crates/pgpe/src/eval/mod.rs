@@ -195,23 +195,61 @@ pub trait Evaluator: Send {
     }
 }
 
-/// One environment and one policy, candidates in order on the calling thread.
-pub struct SequentialEvaluator {
+/// One environment, one policy and their buffers: what plays the episodes of one thread.
+pub(crate) struct Worker {
     env: Box<dyn Env>,
     policy: Box<dyn Policy>,
     scratch: Scratch,
 }
 
-impl SequentialEvaluator {
-    /// An evaluator for the environments of `make` and the controller `spec`.
-    pub fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Self {
+impl Worker {
+    /// A worker for the environments of `make` and the controller `spec`.
+    pub(crate) fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Self {
         let env = make.make();
         let policy = spec.build(env.observation_space().dim(), env.action_space().dim());
         let scratch = Scratch::for_env(env.as_ref());
-        SequentialEvaluator {
+        Worker {
             env,
             policy,
             scratch,
+        }
+    }
+
+    /// Checks that `noise` fits this worker's environment and `scores` has a row per
+    /// candidate.
+    pub(crate) fn check(&self, pop: &Population, noise: &ActionNoise, scores: usize) -> Result<()> {
+        check_noise(pop, noise, &self.scratch, scores)
+    }
+
+    /// The return of `params` in the episode of `seed`, with `noise` (writing the score
+    /// row) when there is some.
+    pub(crate) fn play(
+        &mut self,
+        params: &[f64],
+        seed: u64,
+        noise: Option<&ActionNoise>,
+        score: &mut [f64],
+    ) -> f64 {
+        let (env, policy) = (self.env.as_mut(), self.policy.as_mut());
+        match noise {
+            None => rollout(env, policy, params, seed, &mut self.scratch).ret,
+            Some(noise) => {
+                rollout_explored(env, policy, params, seed, noise, &mut self.scratch, score).ret
+            }
+        }
+    }
+}
+
+/// One environment and one policy, candidates in order on the calling thread.
+pub struct SequentialEvaluator {
+    worker: Worker,
+}
+
+impl SequentialEvaluator {
+    /// An evaluator for the environments of `make` and the controller `spec`.
+    pub fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Self {
+        SequentialEvaluator {
+            worker: Worker::new(make, spec),
         }
     }
 
@@ -234,32 +272,17 @@ impl Evaluator for SequentialEvaluator {
         scores: &mut [f64],
     ) -> Result<()> {
         debug_assert_eq!(pop.len(), seeds.len());
-        if let Some(noise) = pop.action_noise() {
-            check_noise(pop, noise, &self.scratch, scores.len())?;
-            let rows = scores.chunks_exact_mut(pop.score_dim());
-            for (((params, &seed), r), score) in pop.rows().zip(seeds).zip(returns).zip(rows) {
-                *r = rollout_explored(
-                    self.env.as_mut(),
-                    self.policy.as_mut(),
-                    params,
-                    seed,
-                    noise,
-                    &mut self.scratch,
-                    score,
-                )
-                .ret;
-            }
-            return Ok(());
+        let noise = pop.action_noise();
+        if let Some(noise) = noise {
+            self.worker.check(pop, noise, scores.len())?;
         }
-        for ((params, &seed), r) in pop.rows().zip(seeds).zip(returns.iter_mut()) {
-            *r = rollout(
-                self.env.as_mut(),
-                self.policy.as_mut(),
-                params,
-                seed,
-                &mut self.scratch,
-            )
-            .ret;
+        let width = pop.score_dim();
+        for (i, (&seed, r)) in seeds.iter().zip(returns.iter_mut()).enumerate() {
+            let score = match noise {
+                Some(_) => &mut scores[i * width..(i + 1) * width],
+                None => &mut [],
+            };
+            *r = self.worker.play(pop.row(i), seed, noise, score);
         }
         Ok(())
     }

@@ -4,17 +4,11 @@ use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
-use super::{Evaluator, Scratch, check_noise, rollout, rollout_explored};
+use super::{Evaluator, Worker};
 use crate::Result;
-use crate::env::{Env, MakeEnv};
-use crate::policy::{Policy, PolicySpec};
+use crate::env::MakeEnv;
+use crate::policy::PolicySpec;
 use crate::strategy::Population;
-
-struct Worker {
-    env: Box<dyn Env>,
-    policy: Box<dyn Policy>,
-    scratch: Scratch,
-}
 
 /// Evaluates candidates in parallel on the current rayon pool. Each pool thread keeps its
 /// own environment and policy (made once, reused), so no state is shared between
@@ -43,19 +37,7 @@ impl RayonEvaluator {
     fn with_worker<T>(&self, threads: usize, play: impl FnOnce(&mut Worker) -> T) -> T {
         let slot = rayon::current_thread_index().unwrap_or(threads - 1);
         let mut guard = self.workers[slot].lock().unwrap_or_else(|e| e.into_inner());
-        let w = guard.get_or_insert_with(|| {
-            let env = self.make.make();
-            let policy = self
-                .spec
-                .build(env.observation_space().dim(), env.action_space().dim());
-            let scratch = Scratch::for_env(env.as_ref());
-            Worker {
-                env,
-                policy,
-                scratch,
-            }
-        });
-        play(w)
+        play(guard.get_or_insert_with(|| Worker::new(self.make.as_ref(), &self.spec)))
     }
 }
 
@@ -76,46 +58,28 @@ impl Evaluator for RayonEvaluator {
             self.workers.resize_with(threads, || Mutex::new(None));
         }
         let this = &*self;
-        let Some(noise) = pop.action_noise() else {
+        let noise = pop.action_noise();
+        if let Some(noise) = noise {
+            this.with_worker(threads, |w| w.check(pop, noise, scores.len()))?;
+        }
+        let width = pop.score_dim().max(1);
+        if noise.is_none() {
             returns
                 .par_iter_mut()
                 .zip(seeds.par_iter())
                 .enumerate()
                 .for_each(|(i, (r, &seed))| {
-                    *r = this.with_worker(threads, |w| {
-                        rollout(
-                            w.env.as_mut(),
-                            w.policy.as_mut(),
-                            pop.row(i),
-                            seed,
-                            &mut w.scratch,
-                        )
-                        .ret
-                    });
+                    *r = this.with_worker(threads, |w| w.play(pop.row(i), seed, None, &mut []));
                 });
             return Ok(());
-        };
-        this.with_worker(threads, |w| {
-            check_noise(pop, noise, &w.scratch, scores.len())
-        })?;
+        }
         returns
             .par_iter_mut()
             .zip(seeds.par_iter())
-            .zip(scores.par_chunks_mut(pop.score_dim()))
+            .zip(scores.par_chunks_mut(width))
             .enumerate()
             .for_each(|(i, ((r, &seed), score))| {
-                *r = this.with_worker(threads, |w| {
-                    rollout_explored(
-                        w.env.as_mut(),
-                        w.policy.as_mut(),
-                        pop.row(i),
-                        seed,
-                        noise,
-                        &mut w.scratch,
-                        score,
-                    )
-                    .ret
-                });
+                *r = this.with_worker(threads, |w| w.play(pop.row(i), seed, noise, score));
             });
         Ok(())
     }
