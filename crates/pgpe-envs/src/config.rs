@@ -16,6 +16,11 @@ use pgpe::policy::{Activation, PolicySpec};
 
 use crate::cartpole::{CartPole, CartPoleConfig, Dynamics};
 use crate::flexcube::{FlexCube, FlexCubeConfig, Variant};
+#[cfg(feature = "rigid")]
+use crate::rigid::{
+    arm::{Grasp, GraspConfig},
+    biped::{Biped, BipedConfig},
+};
 use crate::ship::{Ship, ShipConfig};
 
 /// One benchmark environment and its configuration.
@@ -28,6 +33,12 @@ pub enum EnvConfig {
     Flexcube(FlexCubeConfig),
     /// Ship steering (paper Section 3.4), see [`crate::ship`].
     Ship(ShipConfig),
+    /// Biped robust standing (paper Section 3.3), see [`crate::rigid::biped`].
+    #[cfg(feature = "rigid")]
+    Biped(BipedConfig),
+    /// Grasping (paper Section 3.5), see [`crate::rigid::arm`].
+    #[cfg(feature = "rigid")]
+    Grasp(GraspConfig),
 }
 
 impl Default for EnvConfig {
@@ -44,6 +55,10 @@ pub fn all_defaults() -> Vec<EnvConfig> {
         EnvConfig::Cartpole(CartPoleConfig::default()),
         EnvConfig::Flexcube(FlexCubeConfig::default()),
         EnvConfig::Ship(ShipConfig::default()),
+        #[cfg(feature = "rigid")]
+        EnvConfig::Biped(BipedConfig::default()),
+        #[cfg(feature = "rigid")]
+        EnvConfig::Grasp(GraspConfig::default()),
     ]
 }
 
@@ -51,7 +66,8 @@ impl EnvConfig {
     /// The controller the paper uses on this task: cart-pole linear 4 → 1 without bias
     /// (P = 4); FlexCube a Jordan network with 10 hidden units and tanh outputs (32-10-12
     /// with the paper's 20 observations: P = 462); ship linear 3 → 2 with bias and tanh
-    /// outputs (P = 8).
+    /// outputs (P = 8); biped a Jordan network 41-20-11 (41 observations + 11 fed-back
+    /// outputs, tanh: P = 1291); grasping a Jordan network 35-10-8 (P = 528).
     pub fn default_policy(&self) -> PolicySpec {
         match self {
             EnvConfig::Cartpole(_) => PolicySpec::Linear {
@@ -64,6 +80,16 @@ impl EnvConfig {
             },
             EnvConfig::Ship(_) => PolicySpec::Linear {
                 bias: true,
+                output: Activation::Tanh,
+            },
+            #[cfg(feature = "rigid")]
+            EnvConfig::Biped(_) => PolicySpec::Jordan {
+                hidden: 20,
+                output: Activation::Tanh,
+            },
+            #[cfg(feature = "rigid")]
+            EnvConfig::Grasp(_) => PolicySpec::Jordan {
+                hidden: 10,
                 output: Activation::Tanh,
             },
         }
@@ -88,6 +114,16 @@ impl pgpe::env::MakeEnv for EnvConfig {
             EnvConfig::Ship(c) => Box::new(
                 Ship::new(c.clone()).unwrap_or_else(|e| panic!("invalid ship configuration: {e}")),
             ),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Biped(c) => Box::new(
+                Biped::new(c.clone())
+                    .unwrap_or_else(|e| panic!("invalid biped configuration: {e}")),
+            ),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Grasp(c) => Box::new(
+                Grasp::new(c.clone())
+                    .unwrap_or_else(|e| panic!("invalid grasp configuration: {e}")),
+            ),
         }
     }
 
@@ -105,6 +141,10 @@ impl pgpe::env::MakeEnv for EnvConfig {
                 Variant::Pybrain => "flexcube-pybrain".into(),
             },
             EnvConfig::Ship(c) => if c.noise { "ship" } else { "ship-quiet" }.into(),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Biped(c) => if c.perturb { "biped" } else { "biped-still" }.into(),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Grasp(c) => format!("grasp-phase{}", c.phase),
         }
     }
 
@@ -113,6 +153,10 @@ impl pgpe::env::MakeEnv for EnvConfig {
             EnvConfig::Cartpole(c) => c.validate(),
             EnvConfig::Flexcube(c) => c.validate(),
             EnvConfig::Ship(c) => c.validate(),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Biped(c) => c.validate(),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Grasp(c) => c.validate(),
         }
     }
 }
@@ -195,7 +239,9 @@ mod tests {
     #[test]
     fn make_label_validate() {
         let kinds: Vec<String> = all_defaults().iter().map(MakeEnv::label).collect();
-        assert_eq!(kinds, ["cartpole", "flexcube", "ship"]);
+        assert_eq!(&kinds[..3], ["cartpole", "flexcube", "ship"]);
+        #[cfg(feature = "rigid")]
+        assert_eq!(&kinds[3..], ["biped", "grasp-phase1"]);
         assert_eq!(EnvConfig::default().make().max_steps(), 200);
         let old = EnvConfig::Cartpole(CartPoleConfig {
             dynamics: Dynamics::Pybrain2008,

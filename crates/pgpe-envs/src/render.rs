@@ -127,7 +127,7 @@ const CUBE_SIZE: (u32, u32) = (480, 270);
 /// Ship frame size (two panels).
 const SHIP_SIZE: (u32, u32) = (640, 320);
 /// Font family registered by [`pgpe::output::ensure_font`].
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 
 /// One recorded episode: per step (state 0 = after reset) what the pictures need.
 enum Trace {
@@ -154,7 +154,7 @@ impl Trace {
 
 /// Plays one episode of `env` with `saved`'s controller from `env.reset(seed)`, calling
 /// `record(env)` after the reset and after every step; returns (return, steps).
-fn play<E: Env>(
+pub(crate) fn play<E: Env>(
     env: &mut E,
     saved: &SavedController,
     seed: u64,
@@ -208,15 +208,15 @@ fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)>
             });
             Ok((Trace::Ship { states }, ret, steps))
         }
-        EnvConfig::Cartpole(_) => Err(pgpe::Error::invalid(
+        _ => Err(pgpe::Error::invalid(
             "env.kind",
-            "pictures are drawn for `flexcube` and `ship`",
+            "pictures are drawn for `flexcube`, `ship`, `biped` and `grasp`",
         )),
     }
 }
 
 /// `n` indices spread evenly over `0..len`, first and last included (all if fewer).
-fn pick(len: usize, n: usize) -> Vec<usize> {
+pub(crate) fn pick(len: usize, n: usize) -> Vec<usize> {
     if len <= n {
         return (0..len).collect();
     }
@@ -251,6 +251,10 @@ pub fn render(
             "frames",
             "at least one frame and one strip panel are needed",
         ));
+    }
+    #[cfg(feature = "rigid")]
+    if matches!(saved.env, EnvConfig::Biped(_) | EnvConfig::Grasp(_)) {
+        return crate::render_rigid::render(saved, seed, dir, options);
     }
     let (trace, episode_return, steps) = record(saved, seed)?;
     std::fs::create_dir_all(dir).map_err(|e| pgpe::Error::io(dir, e))?;

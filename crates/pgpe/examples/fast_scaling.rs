@@ -85,6 +85,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .configure_mesh()
         .x_desc("parameters N")
         .y_desc("ms per generation (median)")
+        .x_label_formatter(&|x| format!("{x:e}"))
+        .y_label_formatter(&|y| format!("{y:e}"))
         .label_style(("sans-serif", 15))
         .draw()?;
     for (i, (p, pts)) in series.iter().enumerate() {

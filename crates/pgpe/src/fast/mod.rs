@@ -23,7 +23,8 @@
 //! - *materialised*: [`FastPgpe::ask`] fills a caller-owned contiguous `popsize × dim`
 //!   f32 matrix, rows in the order above;
 //! - *streamed*: [`FastPgpe::ask_streamed`] returns [`Candidates`], which writes any
-//!   candidate on demand into a buffer of length `dim`; memory stays O(dim).
+//!   candidate ([`Candidates::fill`]) or pair ([`Candidates::fill_pair`], one noise
+//!   draw for both) on demand into the caller's buffers; memory stays O(dim).
 //!
 //! No P × N noise buffer exists: ε̃ₖ is half the difference of the two candidates of pair
 //! k (in f32, the perturbation the evaluator actually saw), which
@@ -39,8 +40,9 @@
 //! **Deterministic for any thread count**: every normal is a pure function of
 //! (seed, generation, pair, coordinate); the work is split into fixed chunks of
 //! [`noise::CHUNK`] coordinates; per-coordinate sums run over pairs in order and the
-//! norms add per-chunk partial sums in chunk order. After the first generation neither
-//! `ask` nor `tell` allocates.
+//! norms add per-chunk partial sums in chunk order (a test compares the bits with 1 and
+//! 2 threads). Neither `ask` nor `tell` allocates: every buffer is sized in
+//! [`FastPgpe::new`] (the per-chunk scratch lives on the stack).
 //!
 //! ```
 //! use pgpe::fast::{FastPgpe, FastPgpeConfig};
@@ -350,7 +352,7 @@ impl FastPgpe {
         // Pass 1: g_μ and the σ step, one chunk of coordinates at a time; ε̃ₖ is half the
         // difference of the pair, read from `pop` or regenerated (the same bits).
         let (mu, dim) = (&self.mu[..], self.mu.len());
-        let gradient = |(c, ((g, s), part)): (usize, ((&mut [f32], &mut [f32]), &mut f64))| {
+        let gradient = |(c, ((g, s), part)): GradChunk<'_>| {
             let (n, r0) = (g.len(), c * CHUNK);
             let mut buf = [[0f32; CHUNK]; 5];
             let [acc_mu, acc_sigma, plus, minus, s2] = &mut buf;
@@ -466,6 +468,9 @@ impl FastPgpe {
         Ok(())
     }
 }
+
+/// One chunk of pass 1 of `tell`: (chunk index, ((g_μ, σ), partial sum of squares)).
+type GradChunk<'a> = (usize, ((&'a mut [f32], &'a mut [f32]), &'a mut f64));
 
 /// μ + σ⊙z and μ − σ⊙z for one chunk of one pair (z written to `plus` first).
 #[inline]

@@ -18,15 +18,20 @@
 //! it. The arithmetic is plain IEEE f32 (no fused multiply-add, our own `ln`), so the
 //! stream is also the same on every platform.
 //!
+//! The AVX2 / AVX-512 copies of the kernel are chosen at run time; calling them after
+//! `is_x86_feature_detected!` is the crate's only `unsafe` (measured: 2.5 against 6.2 ns
+//! per normal for the portable build). This mapping is version 1 of the fast noise
+//! stream: changing it changes every [`FastPgpe`](super::FastPgpe) result for a seed.
+//!
 //! Only 0.34 % of draws need the tail branch: the kernel computes the central branch for
 //! every lane and patches the (rare) tail lanes afterwards.
 //!
 //! **Why this sampler** (measured on this machine, `cargo bench -p pgpe --bench
 //! kernels`, see `docs/performance.md`): rand_distr's Ziggurat on ChaCha8 is sequential
-//! per stream and costs ≈ 4 ns per f32 normal; the branch-free inverse CDF below
-//! vectorises and, with Philox,
-//! costs a fraction of that. Accuracy: |Φ(z) − u| ≤ 3·10⁻⁷ over the whole range, tails
-//! reach |z| ≈ 6.2 (32-bit resolution); the moments and a Kolmogorov–Smirnov check on
+//! per stream and costs ≈ 4.2 ns per f32 normal; the branch-free inverse CDF below
+//! vectorises and, with Philox, costs ≈ 2.5 ns (AVX-512 copy; the portable SSE2 build
+//! ≈ 6 ns). Accuracy: |Φ(z) − u| ≤ 3·10⁻⁷ over the whole range, tails
+//! reach |z| ≈ 6.34 (32-bit resolution); the moments and a Kolmogorov–Smirnov check on
 //! 10⁶ draws are tests of this module.
 //!
 //! ## References
@@ -63,6 +68,8 @@ pub fn philox4x32_10(ctr: [u32; 4], key: [u32; 2]) -> [u32; 4] {
 }
 
 /// Natural logarithm of a positive, normal f32 (Cephes `logf`, branch-free; ≈ 1 ulp).
+// The coefficients as published (Cephes, Giles); f32 rounds them.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn ln_f32(x: f32) -> f32 {
     const SQRT_HALF: f32 = std::f32::consts::FRAC_1_SQRT_2;
@@ -110,6 +117,8 @@ fn finish(u: u32, t: f32, p: f32) -> f32 {
 }
 
 /// Giles' central polynomial in w − 2.5 (valid for w < 5).
+// The coefficients as published (Cephes, Giles); f32 rounds them.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn central(u: u32) -> f32 {
     let (t, w) = t_and_w(u);
@@ -127,6 +136,8 @@ fn central(u: u32) -> f32 {
 }
 
 /// Giles' tail polynomial in √w − 3 (for w ≥ 5).
+// The coefficients as published (Cephes, Giles); f32 rounds them.
+#[allow(clippy::excessive_precision)]
 #[inline(always)]
 fn tail(u: u32) -> f32 {
     let (t, w) = t_and_w(u);
@@ -182,21 +193,22 @@ fn philox_group(ctr0: u32, c: [u32; 3], key: [u32; 2], out: &mut [u32; GROUP]) {
     out[3 * LANES..].copy_from_slice(&c3);
 }
 
-/// One group of [`GROUP`] normals at counter offset `ctr0` (fixed length: the loops
-/// vectorise fully).
+/// Normals of the first `out.len()` (≤ [`GROUP`]) words of the group at counter offset
+/// `ctr0`. Called with full groups the loops have a fixed length and vectorise fully.
 #[inline(always)]
-fn fill_group(key: [u32; 2], c: [u32; 3], ctr0: u32, out: &mut [f32; GROUP]) {
+fn fill_group(key: [u32; 2], c: [u32; 3], ctr0: u32, out: &mut [f32]) {
     let mut bits = [0u32; GROUP];
     philox_group(ctr0, c, key, &mut bits);
+    let bits = &bits[..out.len()];
     // The central branch for every lane (vectorised), then the rare tail lanes.
-    for (z, &u) in out.iter_mut().zip(&bits) {
+    for (z, &u) in out.iter_mut().zip(bits) {
         *z = central(u);
     }
     if bits
         .iter()
         .fold(false, |any, &u| any | (u & 0x7fff_ffff < TAIL_BELOW))
     {
-        for (z, &u) in out.iter_mut().zip(&bits) {
+        for (z, &u) in out.iter_mut().zip(bits) {
             if u & 0x7fff_ffff < TAIL_BELOW {
                 *z = tail(u);
             }
@@ -217,9 +229,7 @@ fn fill_kernel(key: [u32; 2], c: [u32; 3], start: usize, out: &mut [f32]) {
     }
     let rest = groups.into_remainder();
     if !rest.is_empty() {
-        let mut tmp = [0f32; GROUP];
-        fill_group(key, c, ((first + full) * LANES) as u32, &mut tmp);
-        rest.copy_from_slice(&tmp[..rest.len()]);
+        fill_group(key, c, ((first + full) * LANES) as u32, rest);
     }
 }
 

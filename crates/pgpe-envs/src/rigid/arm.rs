@@ -1,0 +1,483 @@
+//! # Grasping
+//!
+//! An arm with 7 joints and a two-finger gripper (8 degrees of freedom) must grasp an
+//! object on a table and lift it: paper Section 3.5, Figures 9 and 10 \[1\]. The arm is the
+//! learnable (left) arm of the authors' ODE model of the CCRL robot (`ccrlGlas.xode`,
+//! reference spec §3.4.3 \[2\]) in its scaled units (1 unit ≈ 1 dm), on rapier3d through
+//! [`crate::rigid`]. The paper learns in four phases of object placement
+//! (`phase` = 1…4), each continuing from the previous phase's controller.
+//!
+//! ## Model
+//!
+//! The torso (box 7 × 16 × 10, centre (0, 0, 2)) is bolted down; from its shoulder at
+//! (−2.5, 7, −3.5) hang six capsule links (radius 0.5, length 3, centres 2 apart from
+//! y = 6 down to y = −2, mass 0.1429 each), the palm (box 1.5 × 0.25 × 0.5 at y = −3)
+//! with a fixed finger at x = −4 and a hinged finger at x = −3 (boxes 0.25 × 1 × 0.5,
+//! 0.75 apart inside). The table top (box 15 × 1 × 8, top at y = 1, x ∈ [−20, −5],
+//! z ∈ [−18, −10]) stands in front. The object is the glass: a capsule of radius 0.2 and
+//! length 1 standing on the table (the file's cylinder; mass 0.07 with its two discs).
+//!
+//! | # | joint | axis | stops = target range (rad) | τ_max |
+//! |---|---|---|---|---|
+//! | 0 | shoulder pitch | x | [−1, 0] | 100 |
+//! | 1 | shoulder roll | z | [0, 1] | 100 |
+//! | 2 | upper-arm twist | y | [−1, 1] | 80 |
+//! | 3 | elbow | x | [−1.5, 0] | 80 |
+//! | 4 | forearm twist | y | [−1, 1] | 80 |
+//! | 5 | wrist pitch | x | [−1, 0] | 50 |
+//! | 6 | wrist twist | y | [−1, 1] | 50 |
+//! | 7 | gripper (closes as q grows) | z | [0, 0.9] | 10 |
+//!
+//! Actions y ∈ [−1, 1]⁸ set servo targets across each range as for the biped
+//! ([`super::biped`]); the controller learns the gripper too (the authors' HEAD code
+//! replaced it by a reflex). One physics step of `dt` per action.
+//!
+//! ## Observation (35, the paper's)
+//!
+//! | entries | value |
+//! |---|---|
+//! | 0–7 | joint angles scaled by the stops: 2(q − lo)/(hi − lo) − 1 |
+//! | 8–15 | joint rates q̇/20 |
+//! | 16–23 | joint forces: servo torques τ/τ_max ∈ [−1, 1] |
+//! | 24, 25 | hand pressure: contact normal force on the fixed and on the hinged finger / 10 |
+//! | 26–28 | hand orientation ([`Scene::orientation`] of the palm) / π |
+//! | 29–31 | hand position: the grip point (between the finger centres) − shoulder, / 10 |
+//! | 32–34 | object position: its centre − shoulder, / 10 |
+//!
+//! ## Reward, success, phases (ours: the paper gives none of them)
+//!
+//! Per step, with d the distance from the grip point to the object's centre, g = 1 when
+//! both fingers touch the object (else 0) and ℓ the object's rise above its start:
+//!
+//! ```text
+//! r = (1 − min(d, 10)/10 + g + 2·clamp(ℓ, 0, 1)) / N,      N = max_steps
+//! ```
+//!
+//! so the return is at most 4 ([`Env::max_return`]): approach, hold, lift by one unit. An
+//! episode is a **success** when at its end both fingers touch the object and it is at
+//! least [`LIFT_SUCCESS`] above its start ([`Grasp::success`]). It terminates early when
+//! the object falls off the table.
+//!
+//! Object placement (x, z) on the table by `phase`: 1 at the table's near edge,
+//! [`EDGE`]; 2 fixed away from the edge, [`CENTRE`] (the file's position); 3 normal
+//! around [`CENTRE`] with σ = 1 unit (the paper's 10 cm), clamped to the reachable region
+//! [`REGION`]; 4 uniform over [`REGION`]. The region, x ∈ [−7.5, −5.5], z ∈ [−11.5,
+//! −10.3], is where the grip point can reach the object (ours; the spec's reading of the
+//! authors' `CCRLGlasVarRandTask` ranges is similar).
+//!
+//! Further choices of ours: the passive right arm is left out; Coulomb friction 1.0; no
+//! table-contact penalty; episodes of 300 steps of 0.01 s (3 s; the authors used
+//! 0.002 s × 1001).
+//!
+//! ## References
+//!
+//! 1. F. Sehnke, C. Osendorfer, T. Rückstieß, A. Graves, J. Peters, J. Schmidhuber (2010).
+//!    Parameter-exploring policy gradients. *Neural Networks* 23(4), 551–559, Section 3.5,
+//!    Figures 9 and 10.
+//! 2. PyBrain, `rl/environments/ode/models/ccrlGlas.xode`, `tasks/ccrl.py` (reference
+//!    spec §3.4.3); M. Buss, S. Hirche (2008), CCRL, TU München.
+
+use pgpe::env::{BoxSpace, Env, Transition};
+use pgpe::policy::PolicySpec;
+use pgpe::rng::{Rng, rng_from_seed, standard_normal};
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::{Material, Motion, Part, Scene, Shape};
+
+/// Joints (actions, sensors).
+pub const JOINTS: usize = 8;
+/// Observation dimension (the paper's 35).
+pub const OBS_DIM: usize = 35;
+/// Stops (= target range) per joint.
+pub const LIMITS: [[f64; 2]; JOINTS] = [
+    [-1.0, 0.0],
+    [0.0, 1.0],
+    [-1.0, 1.0],
+    [-1.5, 0.0],
+    [-1.0, 1.0],
+    [-1.0, 0.0],
+    [-1.0, 1.0],
+    [0.0, 0.9],
+];
+/// Servo strengths τ_max.
+pub const TAU_MAX: [f64; JOINTS] = [100.0, 100.0, 80.0, 80.0, 80.0, 50.0, 50.0, 10.0];
+/// The shoulder joint's anchor: the origin of the hand and object observations.
+pub const SHOULDER: [f64; 3] = [-2.5, 7.0, -3.5];
+/// Height of the table top.
+pub const TABLE_TOP: f64 = 1.0;
+/// Phase 1: the object at the table's near edge (x, z).
+pub const EDGE: [f64; 2] = [-6.5, -10.3];
+/// Phase 2: fixed away from the edge; the centre of phase 3's distribution (x, z).
+pub const CENTRE: [f64; 2] = [-6.5, -11.0];
+/// The reachable region: [[x_lo, x_hi], [z_lo, z_hi]].
+pub const REGION: [[f64; 2]; 2] = [[-7.5, -5.5], [-11.5, -10.3]];
+/// Phase 3's standard deviation (1 unit = the paper's 10 cm).
+pub const SIGMA: f64 = 1.0;
+/// A success lifts the object at least this far.
+pub const LIFT_SUCCESS: f64 = 0.5;
+/// Object radius and half length of its cylindrical part.
+const OBJECT: (f64, f64) = (0.2, 0.3);
+
+/// Configuration of the grasping task; `Default` is phase 1.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct GraspConfig {
+    /// Curriculum phase 1–4: where the object is placed (default: 1).
+    pub phase: u8,
+    /// Episode length N in steps (default: 300, 3 s).
+    pub max_steps: u32,
+    /// Physics step = control step in seconds (default: 0.01).
+    pub dt: f64,
+    /// Coulomb friction coefficient of every contact (default: 1.0).
+    pub friction: f64,
+}
+
+impl Default for GraspConfig {
+    fn default() -> Self {
+        GraspConfig {
+            phase: 1,
+            max_steps: 300,
+            dt: 0.01,
+            friction: 1.0,
+        }
+    }
+}
+
+impl GraspConfig {
+    /// Checks the configuration; errors name `env.FIELD`.
+    pub fn validate(&self) -> pgpe::Result<()> {
+        if !(1..=4).contains(&self.phase) {
+            return Err(pgpe::Error::invalid("env.phase", "must be 1, 2, 3 or 4"));
+        }
+        if self.max_steps == 0 {
+            return Err(pgpe::Error::invalid("env.max_steps", "must be at least 1"));
+        }
+        if !(self.dt > 0.0 && self.dt <= 0.05) {
+            return Err(pgpe::Error::invalid("env.dt", "must be in (0, 0.05]"));
+        }
+        if !(self.friction >= 0.0 && self.friction.is_finite()) {
+            return Err(pgpe::Error::invalid("env.friction", "must be ≥ 0"));
+        }
+        Ok(())
+    }
+}
+
+/// Body indices in the scene.
+#[derive(Clone, Copy, Debug)]
+struct Bodies {
+    palm: usize,
+    finger2: usize,
+    object: usize,
+}
+
+/// The grasping environment (see the [module docs](self)).
+pub struct Grasp {
+    config: GraspConfig,
+    scene: Scene,
+    bodies: Bodies,
+    object_start: [f64; 3],
+    rng: Rng,
+    t: u32,
+    observation_space: BoxSpace,
+    action_space: BoxSpace,
+}
+
+fn link(y: f64) -> (f64, Part) {
+    (
+        y,
+        Part {
+            shape: Shape::CapsuleY(1.0, 0.5),
+            offset: [0.0; 3],
+            mass: 0.1429,
+        },
+    )
+}
+
+/// Fixed finger (in the palm's frame) and hinged finger geometry.
+const FINGER: Part = Part {
+    shape: Shape::Cuboid([0.125, 0.5, 0.25]),
+    offset: [0.0; 3],
+    mass: 0.1,
+};
+const FINGER1_OFFSET: [f64; 3] = [-0.5, -0.5, 0.0];
+
+fn build(config: &GraspConfig, object: [f64; 2]) -> (Scene, Bodies) {
+    let mut s = Scene::new(config.dt);
+    let m = Material {
+        friction: config.friction,
+    };
+    let torso = s.add_body(
+        Motion::Fixed,
+        [0.0, 0.0, 2.0],
+        &[Part {
+            shape: Shape::Cuboid([3.5, 8.0, 5.0]),
+            offset: [0.0; 3],
+            mass: 15.0,
+        }],
+        m,
+    );
+    s.add_body(
+        Motion::Fixed,
+        [-12.5, TABLE_TOP - 0.5, -14.0],
+        &[Part {
+            shape: Shape::Cuboid([7.5, 0.5, 4.0]),
+            offset: [0.0; 3],
+            mass: 2.0,
+        }],
+        m,
+    );
+    let shoulder_up = s.add_body(
+        Motion::Dynamic,
+        SHOULDER,
+        &[Part {
+            shape: Shape::CapsuleX(1.0, 0.5),
+            offset: [0.0; 3],
+            mass: 0.1429,
+        }],
+        m,
+    );
+    let links: Vec<usize> = [6.0, 4.0, 2.0, 0.0, -2.0]
+        .into_iter()
+        .map(|y| {
+            let (y, part) = link(y);
+            s.add_body(Motion::Dynamic, [-3.5, y, -3.5], &[part], m)
+        })
+        .collect();
+    let palm = s.add_body(
+        Motion::Dynamic,
+        [-3.5, -3.0, -3.5],
+        &[
+            Part {
+                shape: Shape::Cuboid([0.75, 0.125, 0.25]),
+                offset: [0.0; 3],
+                mass: 0.1,
+            },
+            Part {
+                offset: FINGER1_OFFSET,
+                ..FINGER
+            },
+        ],
+        m,
+    );
+    let finger2 = s.add_body(Motion::Dynamic, [-3.0, -3.5, -3.5], &[FINGER], m);
+    let chain = [
+        (torso, shoulder_up, SHOULDER, [1.0, 0.0, 0.0]),
+        (shoulder_up, links[0], [-3.5, 7.0, -3.5], [0.0, 0.0, 1.0]),
+        (links[0], links[1], [-3.5, 5.0, -3.5], [0.0, 1.0, 0.0]),
+        (links[1], links[2], [-3.5, 3.0, -3.5], [1.0, 0.0, 0.0]),
+        (links[2], links[3], [-3.5, 1.0, -3.5], [0.0, 1.0, 0.0]),
+        (links[3], links[4], [-3.5, -1.0, -3.5], [1.0, 0.0, 0.0]),
+        (links[4], palm, [-3.5, -3.0, -3.5], [0.0, 1.0, 0.0]),
+        (palm, finger2, [-3.0, -3.0, -3.5], [0.0, 0.0, 1.0]),
+    ];
+    for (j, (a, b, anchor, axis)) in chain.into_iter().enumerate() {
+        s.add_hinge(a, b, anchor, axis, LIMITS[j], TAU_MAX[j]);
+    }
+    let (r, h) = OBJECT;
+    let object = s.add_body(
+        Motion::Dynamic,
+        [object[0], TABLE_TOP + h + r, object[1]],
+        &[Part {
+            shape: Shape::CapsuleY(h, r),
+            offset: [0.0; 3],
+            mass: 0.07,
+        }],
+        m,
+    );
+    (
+        s,
+        Bodies {
+            palm,
+            finger2,
+            object,
+        },
+    )
+}
+
+/// Where `phase` puts the object (x, z), drawing from `rng` in phases 3 and 4.
+pub fn placement(phase: u8, rng: &mut Rng) -> [f64; 2] {
+    let clamp = |v: [f64; 2]| {
+        [
+            v[0].clamp(REGION[0][0], REGION[0][1]),
+            v[1].clamp(REGION[1][0], REGION[1][1]),
+        ]
+    };
+    match phase {
+        1 => EDGE,
+        2 => CENTRE,
+        3 => {
+            let dx = SIGMA * standard_normal(rng);
+            let dz = SIGMA * standard_normal(rng);
+            clamp([CENTRE[0] + dx, CENTRE[1] + dz])
+        }
+        _ => [
+            rng.random_range(REGION[0][0]..REGION[0][1]),
+            rng.random_range(REGION[1][0]..REGION[1][1]),
+        ],
+    }
+}
+
+impl Grasp {
+    /// A new environment; fails if `config` does not [validate](GraspConfig::validate).
+    pub fn new(config: GraspConfig) -> pgpe::Result<Self> {
+        config.validate()?;
+        let (scene, bodies) = build(&config, EDGE);
+        let object_start = scene.position(bodies.object);
+        Ok(Grasp {
+            config,
+            scene,
+            bodies,
+            object_start,
+            rng: rng_from_seed(0),
+            t: 0,
+            observation_space: BoxSpace::unbounded(OBS_DIM),
+            action_space: BoxSpace::uniform(JOINTS, -1.0, 1.0),
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &GraspConfig {
+        &self.config
+    }
+
+    /// The physics scene (for drawing and tests).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The object's body index.
+    pub fn object(&self) -> usize {
+        self.bodies.object
+    }
+
+    /// The grip point: midway between the two finger centres.
+    pub fn grip_point(&self) -> [f64; 3] {
+        let f1 = self.scene.point(self.bodies.palm, FINGER1_OFFSET);
+        let f2 = self.scene.position(self.bodies.finger2);
+        std::array::from_fn(|k| 0.5 * (f1[k] + f2[k]))
+    }
+
+    /// The object's rise above its start position.
+    pub fn lift(&self) -> f64 {
+        self.scene.position(self.bodies.object)[1] - self.object_start[1]
+    }
+
+    /// Whether both fingers touch the object.
+    pub fn holding(&self) -> bool {
+        let (palm, f2, o) = (self.bodies.palm, self.bodies.finger2, self.bodies.object);
+        self.scene.contact_force_with(palm, Some(o)) > 0.0
+            && self.scene.contact_force_with(f2, Some(o)) > 0.0
+    }
+
+    /// Whether the object is held and lifted by at least [`LIFT_SUCCESS`] now (at an
+    /// episode's end: whether the episode succeeded).
+    pub fn success(&self) -> bool {
+        self.holding() && self.lift() >= LIFT_SUCCESS
+    }
+
+    fn observe(&self, obs: &mut [f64]) {
+        let s = &self.scene;
+        for j in 0..JOINTS {
+            let [lo, hi] = LIMITS[j];
+            obs[j] = 2.0 * (s.joint_angle(j) - lo) / (hi - lo) - 1.0;
+            obs[JOINTS + j] = s.joint_velocity(j) / 20.0;
+            obs[2 * JOINTS + j] = s.joint_torque(j);
+        }
+        obs[24] = s.contact_force(self.bodies.palm) / 10.0;
+        obs[25] = s.contact_force(self.bodies.finger2) / 10.0;
+        let o = s.orientation(self.bodies.palm);
+        let g = self.grip_point();
+        let p = s.position(self.bodies.object);
+        for k in 0..3 {
+            obs[26 + k] = o[k] / std::f64::consts::PI;
+            obs[29 + k] = (g[k] - SHOULDER[k]) / 10.0;
+            obs[32 + k] = (p[k] - SHOULDER[k]) / 10.0;
+        }
+    }
+}
+
+impl Env for Grasp {
+    /// Unbounded, 35 entries of order 1 (see the [module docs](self)).
+    fn observation_space(&self) -> &BoxSpace {
+        &self.observation_space
+    }
+
+    /// [−1, 1]⁸: servo targets across each joint's range.
+    fn action_space(&self) -> &BoxSpace {
+        &self.action_space
+    }
+
+    fn reset(&mut self, seed: Option<u64>, obs: &mut [f64]) {
+        if let Some(seed) = seed {
+            self.rng = rng_from_seed(seed);
+        }
+        let at = placement(self.config.phase, &mut self.rng);
+        let (scene, bodies) = build(&self.config, at);
+        self.object_start = scene.position(bodies.object);
+        self.scene = scene;
+        self.bodies = bodies;
+        self.t = 0;
+        self.observe(obs);
+    }
+
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
+        debug_assert_eq!(action.len(), JOINTS);
+        self.t += 1;
+        let mut targets = [0.0; JOINTS];
+        for j in 0..JOINTS {
+            let [lo, hi] = LIMITS[j];
+            targets[j] = lo + (action[j].clamp(-1.0, 1.0) + 1.0) / 2.0 * (hi - lo);
+        }
+        self.scene.set_targets(&targets);
+        self.scene.step();
+        self.observe(obs);
+        let g = self.grip_point();
+        let p = self.scene.position(self.bodies.object);
+        let d = ((g[0] - p[0]).powi(2) + (g[1] - p[1]).powi(2) + (g[2] - p[2]).powi(2)).sqrt();
+        let hold = if self.holding() { 1.0 } else { 0.0 };
+        let r = 1.0 - d.min(10.0) / 10.0 + hold + 2.0 * self.lift().clamp(0.0, 1.0);
+        let terminated = p[1] < TABLE_TOP - 0.5;
+        Transition {
+            reward: r / f64::from(self.config.max_steps),
+            terminated,
+            truncated: !terminated && self.t >= self.config.max_steps,
+        }
+    }
+
+    fn max_steps(&self) -> u32 {
+        self.config.max_steps
+    }
+
+    /// 4: at the object, holding it and lifted by one unit for the whole episode.
+    fn max_return(&self) -> Option<f64> {
+        Some(4.0)
+    }
+}
+
+/// The fraction of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, that
+/// `policy` with parameters `params` ends in a [success](Grasp::success).
+pub fn success_rate(
+    config: &GraspConfig,
+    policy: &PolicySpec,
+    params: &[f64],
+    seed: u64,
+    episodes: u64,
+) -> pgpe::Result<f64> {
+    let mut env = Grasp::new(config.clone())?;
+    let mut net = policy.build(OBS_DIM, JOINTS);
+    let (mut obs, mut act) = ([0.0; OBS_DIM], [0.0; JOINTS]);
+    let mut wins = 0u64;
+    for e in 0..episodes {
+        net.reset();
+        env.reset(Some(seed + e), &mut obs);
+        loop {
+            net.act(params, &obs, &mut act);
+            if env.step(&act, &mut obs).done() {
+                break;
+            }
+        }
+        wins += u64::from(env.success());
+    }
+    Ok(wins as f64 / episodes.max(1) as f64)
+}
