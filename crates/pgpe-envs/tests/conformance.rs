@@ -9,12 +9,28 @@ use pgpe_envs::{
 /// Episodes per action source in each check.
 const EPISODES: u64 = 20;
 
+/// Every default, with the rigid-body robots' episodes shortened to 60 steps so that the
+/// suite stays fast (their physics runs at a few thousand steps per second; full-length
+/// episodes are exercised by `tests/rigid.rs`).
 #[test]
 fn every_default_conforms() {
     let defaults = all_defaults();
     assert!(!defaults.is_empty());
-    for config in &defaults {
-        check_env(config, EPISODES);
+    for config in defaults {
+        let config = match config {
+            #[cfg(feature = "rigid")]
+            EnvConfig::Biped(c) => EnvConfig::Biped(pgpe_envs::rigid::biped::BipedConfig {
+                max_steps: 60,
+                ..c
+            }),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Grasp(c) => EnvConfig::Grasp(pgpe_envs::rigid::arm::GraspConfig {
+                max_steps: 60,
+                ..c
+            }),
+            other => other,
+        };
+        check_env(&config, EPISODES);
     }
 }
 

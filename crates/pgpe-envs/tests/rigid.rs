@@ -319,3 +319,25 @@ fn pictures_of_both_robots() {
         assert_eq!((out.frames, out.panels), (5, 3));
     }
 }
+
+/// Physics speed (steps per second on one core), for RESULTS.md:
+/// `cargo test --release -p pgpe-envs --test rigid -- --ignored --nocapture physics_speed`.
+#[test]
+#[ignore = "a measurement, not a check"]
+fn physics_speed() {
+    let mut envs: Vec<(&str, Box<dyn Env>)> = vec![
+        ("biped", Box::new(biped(1000, true))),
+        ("grasp", Box::new(grasp(4, 300))),
+    ];
+    for (label, env) in &mut envs {
+        let start = std::time::Instant::now();
+        let mut steps = 0;
+        for seed in 0..5 {
+            steps += run_episode(env.as_mut(), Some(seed), Actions::Uniform(seed))
+                .transitions
+                .len();
+        }
+        let rate = steps as f64 / start.elapsed().as_secs_f64();
+        println!("{label}: {steps} steps, {rate:.0} steps/s");
+    }
+}

@@ -334,54 +334,25 @@ fn build(config: &BipedConfig) -> (Scene, Bodies) {
         );
         legs[side] = [pel, thigh, shank, foot];
     }
-    // Hinges in the authors' order: both hip rolls, both hip pitches, knees, ankles.
-    let roll_axis = [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]];
-    for side in 0..2 {
-        let x = if side == 0 { 1.2 } else { -1.2 };
-        s.add_hinge(
-            hip,
-            legs[side][0],
-            [x, -3.2, 0.0],
-            roll_axis[side],
-            LIMITS[3],
-            TAU_MAX[3],
-        );
-    }
-    for side in 0..2 {
-        let x = if side == 0 { 1.2 } else { -1.2 };
-        let [pel, thigh, _, _] = legs[side];
-        s.add_hinge(
-            pel,
-            thigh,
-            [x, -4.0, 0.0],
-            [1.0, 0.0, 0.0],
-            LIMITS[5],
-            TAU_MAX[5],
-        );
-    }
-    for side in 0..2 {
-        let x = if side == 0 { 1.2 } else { -1.2 };
-        let [_, thigh, shank, _] = legs[side];
-        s.add_hinge(
-            thigh,
-            shank,
-            [x, -8.4, 0.0],
-            [-1.0, 0.0, 0.0],
-            LIMITS[7],
-            TAU_MAX[7],
-        );
-    }
-    for side in 0..2 {
-        let x = if side == 0 { 1.2 } else { -1.2 };
-        let [_, _, shank, foot] = legs[side];
-        s.add_hinge(
-            shank,
-            foot,
-            [x, -12.2, 0.0],
-            [1.0, 0.0, 0.0],
-            LIMITS[9],
-            TAU_MAX[9],
-        );
+    // Hinges in the authors' order: both hip rolls, both hip pitches, knees, ankles:
+    // (parent, child) as positions in a leg [hip block, thigh, shank, foot], anchor
+    // height, axis of the left leg (the right one's roll axis is mirrored).
+    let hinges = [
+        (None, 0, -3.2, [0.0, 0.0, -1.0], 3),
+        (Some(0), 1, -4.0, [1.0, 0.0, 0.0], 5),
+        (Some(1), 2, -8.4, [-1.0, 0.0, 0.0], 7),
+        (Some(2), 3, -12.2, [1.0, 0.0, 0.0], 9),
+    ];
+    for (parent, child, y, axis, j) in hinges {
+        for (leg, x) in legs.iter().zip([1.2, -1.2]) {
+            let p = parent.map_or(hip, |k| leg[k]);
+            let axis = if j == 3 && x < 0.0 {
+                [0.0, 0.0, 1.0]
+            } else {
+                axis
+            };
+            s.add_hinge(p, leg[child], [x, y, 0.0], axis, LIMITS[j], TAU_MAX[j]);
+        }
     }
     let balls = std::array::from_fn(|i| {
         s.add_body(

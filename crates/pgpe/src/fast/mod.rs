@@ -14,6 +14,7 @@
 //!         g_σ = (1/K) Σₖ dₖ (ε̃ₖ² − σ²)/σ
 //!         σ  ← clip(σ + α_σ g_σ, (1 − c)σ, (1 + c)σ)          c = sigma_max_change
 //!         μ  ← ClipUp(μ, g_μ)                                  (α, v_max, momentum)
+//!              or Adam(μ, g_μ)                                 (α, β₁, β₂, ϵ; optional)
 //! ```
 //!
 //! (pgpelib's convention, spec §3.7: the σ²-scaled gradient with the batch mean as
@@ -87,13 +88,27 @@ use shaping::{centred_ranks, clip_factor, gradient_step};
 /// thread: a rayon hand-off costs more than the work. Results do not depend on it.
 const PARALLEL_MIN: usize = 1 << 15;
 
+/// The optimiser that turns g_μ into a step of the centre.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CenterOptimizer {
+    /// ClipUp (Toklu et al. 2020), see [`shaping`] (default).
+    #[default]
+    ClipUp,
+    /// Adam (Kingma & Ba 2015) on the ascent direction, with bias correction:
+    /// m ← β₁m + (1 − β₁)g, v ← β₂v + (1 − β₂)g², μ ← μ + α·m̂/(√v̂ + ϵ).
+    Adam,
+}
+
 /// Settings of [`FastPgpe`]; `Default` is the peers' benchmark flavour (pgpelib/ClipUp).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct FastPgpeConfig {
     /// Candidates per generation P, even: P/2 symmetric pairs (default: 100).
     pub popsize: usize,
-    /// ClipUp step α of the centre (default: 0.075).
+    /// The centre's optimiser (default: clip_up).
+    pub optimizer: CenterOptimizer,
+    /// Step α of the centre: ClipUp's α, or Adam's step size (default: 0.075).
     pub center_learning_rate: f64,
     /// ClipUp maximum speed v_max, the bound on ‖v‖ (default: 0.15).
     pub max_speed: f64,
@@ -105,18 +120,28 @@ pub struct FastPgpeConfig {
     pub sigma_learning_rate: f64,
     /// Largest relative change of each σᵢ per generation (default: 0.2, i.e. ±20 %).
     pub sigma_max_change: f64,
+    /// Adam's β₁ (default: 0.9; unused by ClipUp).
+    pub adam_beta1: f64,
+    /// Adam's β₂ (default: 0.999; unused by ClipUp).
+    pub adam_beta2: f64,
+    /// Adam's ϵ (default: 1e-8; unused by ClipUp).
+    pub adam_epsilon: f64,
 }
 
 impl Default for FastPgpeConfig {
     fn default() -> Self {
         FastPgpeConfig {
             popsize: 100,
+            optimizer: CenterOptimizer::ClipUp,
             center_learning_rate: 0.075,
             max_speed: 0.15,
             momentum: 0.9,
             sigma_init: 0.1,
             sigma_learning_rate: 0.1,
             sigma_max_change: 0.2,
+            adam_beta1: 0.9,
+            adam_beta2: 0.999,
+            adam_epsilon: 1e-8,
         }
     }
 }
@@ -150,6 +175,18 @@ impl FastPgpeConfig {
                 "must be < 1 (σ must stay positive)",
             ));
         }
+        for (field, beta) in [
+            ("adam_beta1", self.adam_beta1),
+            ("adam_beta2", self.adam_beta2),
+        ] {
+            if !(0.0..1.0).contains(&beta) {
+                return Err(Error::invalid(
+                    field,
+                    format!("must lie in [0, 1), got {beta}"),
+                ));
+            }
+        }
+        check_positive("adam_epsilon", self.adam_epsilon)?;
         Ok(())
     }
 }
@@ -163,7 +200,10 @@ pub struct FastPgpe {
     pending: bool,
     mu: Vec<f32>,
     sigma: Vec<f32>,
+    /// ClipUp's velocity v, or Adam's first moment m.
     velocity: Vec<f32>,
+    /// Adam's second moment (empty with ClipUp).
+    second_moment: Vec<f32>,
     /// g_μ of the last tell.
     grad: Vec<f32>,
     /// Per-chunk partial sums of squares (fixed chunks ⇒ fixed reduction order).
@@ -191,6 +231,10 @@ impl FastPgpe {
         Ok(FastPgpe {
             sigma: vec![config.sigma_init as f32; dim],
             velocity: vec![0.0; dim],
+            second_moment: match config.optimizer {
+                CenterOptimizer::ClipUp => Vec::new(),
+                CenterOptimizer::Adam => vec![0.0; dim],
+            },
             grad: vec![0.0; dim],
             partial: vec![0.0; dim.div_ceil(CHUNK)],
             order: vec![0; p],
@@ -230,7 +274,7 @@ impl FastPgpe {
         &self.sigma
     }
 
-    /// The ClipUp velocity v.
+    /// The ClipUp velocity v (Adam: the first moment m).
     pub fn velocity(&self) -> &[f32] {
         &self.velocity
     }
@@ -415,11 +459,21 @@ impl FastPgpe {
                 .enumerate()
                 .for_each(gradient);
         }
+        let grad_sq = partial.iter().sum::<f64>();
+        match self.config.optimizer {
+            CenterOptimizer::ClipUp => self.clipup_step(grad_sq, parallel),
+            CenterOptimizer::Adam => self.adam_step(parallel),
+        }
+        self.generation += 1;
+        self.pending = false;
+        Ok(())
+    }
+
+    /// ClipUp on the centre given ‖g_μ‖² (passes 2 and 3 of `tell`).
+    fn clipup_step(&mut self, grad_sq: f64, parallel: bool) {
+        let partial = &mut self.partial[..self.grad.len().div_ceil(CHUNK)];
         // Pass 2: v ← m·v + (α/‖g‖)·g.
-        let a = gradient_step(
-            partial.iter().sum::<f64>().sqrt(),
-            self.config.center_learning_rate,
-        ) as f32;
+        let a = gradient_step(grad_sq.sqrt(), self.config.center_learning_rate) as f32;
         let m = self.config.momentum as f32;
         let momentum = |((v, g), part): ((&mut [f32], &[f32]), &mut f64)| {
             let mut sq = 0.0f64;
@@ -463,11 +517,45 @@ impl FastPgpe {
                 .zip(self.velocity.chunks_mut(CHUNK))
                 .for_each(step);
         }
-        self.generation += 1;
-        self.pending = false;
-        Ok(())
+    }
+
+    /// Adam on the centre (ascent), bias-corrected with t = generation + 1.
+    fn adam_step(&mut self, parallel: bool) {
+        let t = (self.generation + 1) as i32;
+        let (b1, b2) = (self.config.adam_beta1, self.config.adam_beta2);
+        let (c1, c2) = (1.0 / (1.0 - b1.powi(t)), 1.0 / (1.0 - b2.powi(t)));
+        let (b1, b2, c1, c2) = (b1 as f32, b2 as f32, c1 as f32, c2 as f32);
+        let (lr, eps) = (
+            self.config.center_learning_rate as f32,
+            self.config.adam_epsilon as f32,
+        );
+        let step = |(((mu, m), v), g): AdamChunk<'_>| {
+            for (((mu, m), v), &g) in mu.iter_mut().zip(m).zip(v).zip(g) {
+                *m = b1 * *m + (1.0 - b1) * g;
+                *v = b2 * *v + (1.0 - b2) * (g * g);
+                *mu += lr * (*m * c1) / ((*v * c2).sqrt() + eps);
+            }
+        };
+        if parallel {
+            self.mu
+                .par_chunks_mut(CHUNK)
+                .zip(self.velocity.par_chunks_mut(CHUNK))
+                .zip(self.second_moment.par_chunks_mut(CHUNK))
+                .zip(self.grad.par_chunks(CHUNK))
+                .for_each(step);
+        } else {
+            self.mu
+                .chunks_mut(CHUNK)
+                .zip(self.velocity.chunks_mut(CHUNK))
+                .zip(self.second_moment.chunks_mut(CHUNK))
+                .zip(self.grad.chunks(CHUNK))
+                .for_each(step);
+        }
     }
 }
+
+/// One chunk of Adam's step: (((μ, m), v), g_μ).
+type AdamChunk<'a> = (((&'a mut [f32], &'a mut [f32]), &'a mut [f32]), &'a [f32]);
 
 /// One chunk of pass 1 of `tell`: (chunk index, ((g_μ, σ), partial sum of squares)).
 type GradChunk<'a> = (usize, ((&'a mut [f32], &'a mut [f32]), &'a mut f64));

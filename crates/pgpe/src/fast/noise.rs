@@ -166,7 +166,7 @@ pub fn normal_from_bits(u: u32) -> f32 {
 
 /// Philox counters evaluated side by side (structure of arrays, so the rounds vectorise).
 const LANES: usize = 16;
-/// Coordinates per group of [`LANES`] Philox calls.
+/// Coordinates per group of 16 Philox calls (4 words each).
 pub const GROUP: usize = 4 * LANES;
 
 /// The 64 words of one group: coordinate `i` of the group is word ⌊i/16⌋ of the Philox

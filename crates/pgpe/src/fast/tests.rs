@@ -211,3 +211,62 @@ fn errors_name_fields_and_leave_state() {
         Err(Error::BatchMismatch { .. })
     ));
 }
+
+#[test]
+fn adam_first_step_moves_each_coordinate_by_the_step_size() {
+    // Adam's first bias-corrected step is α·g/(|g| + ϵ) ≈ α·sign(g) per coordinate; the
+    // gradient is the one ClipUp sees (same pass 1), so the directions agree.
+    let adam = FastPgpeConfig {
+        popsize: 8,
+        optimizer: CenterOptimizer::Adam,
+        center_learning_rate: 0.01,
+        ..FastPgpeConfig::default()
+    };
+    let clipup = FastPgpeConfig {
+        optimizer: CenterOptimizer::ClipUp,
+        ..adam.clone()
+    };
+    let init = [0.3f32, -0.2, 1.0];
+    let (mut a, mut c) = (
+        FastPgpe::new(adam, &init, 4).unwrap(),
+        FastPgpe::new(clipup, &init, 4).unwrap(),
+    );
+    let mut pop = a.new_population();
+    let mut fit = vec![0.0; 8];
+    a.ask(&mut pop).unwrap();
+    sphere_fitness(&pop, 3, &mut fit);
+    a.tell_population(&pop, &fit).unwrap();
+    c.ask(&mut pop).unwrap();
+    c.tell_population(&pop, &fit).unwrap();
+    for (i, ((&m, &m0), &v)) in a.center().iter().zip(&init).zip(c.velocity()).enumerate() {
+        let step = m - m0;
+        assert!((step.abs() - 0.01).abs() < 1e-5, "coordinate {i}: {step}");
+        assert_eq!(step.signum(), v.signum());
+    }
+    assert_eq!(bits(a.sigma()), bits(c.sigma()));
+    // Adam converges on the sphere too.
+    let mut es = FastPgpe::new(
+        FastPgpeConfig {
+            popsize: 40,
+            optimizer: CenterOptimizer::Adam,
+            center_learning_rate: 0.02,
+            ..FastPgpeConfig::default()
+        },
+        &[1.0; 10],
+        3,
+    )
+    .unwrap();
+    run_generations(&mut es, 300);
+    let f: f32 = es.center().iter().map(|m| m * m).sum();
+    assert!(f < 0.1, "‖μ‖² = {f}");
+    let bad = FastPgpeConfig {
+        adam_beta2: 1.0,
+        ..FastPgpeConfig::default()
+    };
+    assert!(
+        bad.validate()
+            .unwrap_err()
+            .to_string()
+            .contains("adam_beta2")
+    );
+}
