@@ -19,15 +19,13 @@ fn every_default_conforms() {
     for config in defaults {
         let config = match config {
             #[cfg(feature = "rigid")]
-            EnvConfig::Biped(c) => EnvConfig::Biped(pgpe_envs::rigid::biped::BipedConfig {
-                max_steps: 60,
-                ..c
-            }),
+            EnvConfig::Biped(c) => {
+                EnvConfig::Biped(pgpe_envs::rigid::biped::BipedConfig { max_steps: 60, ..c })
+            }
             #[cfg(feature = "rigid")]
-            EnvConfig::Grasp(c) => EnvConfig::Grasp(pgpe_envs::rigid::arm::GraspConfig {
-                max_steps: 60,
-                ..c
-            }),
+            EnvConfig::Grasp(c) => {
+                EnvConfig::Grasp(pgpe_envs::rigid::arm::GraspConfig { max_steps: 60, ..c })
+            }
             other => other,
         };
         check_env(&config, EPISODES);
