@@ -18,10 +18,9 @@ use std::sync::Arc;
 
 use pgpe::env::MakeEnv;
 use pgpe::eval::SequentialEvaluator;
-use pgpe::experiment::{Curve, ExperimentConfig, ExperimentResult, RunResult};
+use pgpe::experiment::{Curve, ExperimentConfig, ExperimentResult, RunResult, start_run};
 use pgpe::output::write_experiment;
-use pgpe::rng::{Stream, derive_seed, rng_from_seed};
-use pgpe::strategy::TaskInfo;
+use pgpe::rng::{Stream, derive_seed};
 use pgpe::train::train;
 use pgpe_envs::EnvConfig;
 use pgpe_envs::rigid::arm::success_rate;
@@ -60,20 +59,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .par_iter()
         .with_max_len(1)
         .map(|&(arm, run)| {
-            let env = cfg.env.make();
-            let dim = cfg
-                .policy
-                .num_params(env.observation_space().dim(), env.action_space().dim());
             let run_seed = cfg.run_seed(run);
-            let init = cfg.init.sample(
-                dim,
-                &mut rng_from_seed(derive_seed(run_seed, Stream::Init, 0)),
-            );
-            let mut strategy = cfg.arms[arm]
-                .strategy
-                .build(&init, &TaskInfo::of(env.as_ref()))
-                .expect("validated");
-            let mut rng = rng_from_seed(derive_seed(run_seed, Stream::Strategy, 0));
+            let (mut strategy, mut rng) = start_run(&cfg, arm, run).expect("validated");
             (1..=4u8)
                 .map(|p| {
                     let c = phase_cfg(p);

@@ -224,6 +224,9 @@ fn time_optimizer(n: usize, p: usize, mode: Mode, reps: Reps) -> Result<Timing> 
         popsize: p,
         ..FastPgpeConfig::default()
     };
+    if n == 0 {
+        anyhow::bail!("--dim: must be at least 1");
+    }
     let mut es = FastPgpe::new(cfg, &vec![1.0; n], 0)?;
     let mut fitness = vec![0.0; p];
     match mode {
@@ -393,8 +396,9 @@ fn run_cell(exe: &Path, n: usize, p: usize, mode: Mode, threads: usize) -> Resul
 }
 
 fn rollout_bench(a: &RolloutArgs) -> Result<()> {
-    let env: EnvConfig = toml::from_str(&format!("kind = {:?}", a.env))
-        .with_context(|| format!("--env: unknown environment {:?}", a.env))?;
+    let env: EnvConfig = toml::from_str(&format!("kind = {:?}", a.env)).map_err(
+        |e: toml::de::Error| anyhow::anyhow!("--env {:?}: {}", a.env, e.message().trim()),
+    )?;
     env.validate()?;
     let spec = env.default_policy();
     let probe = env.make();

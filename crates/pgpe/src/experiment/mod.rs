@@ -29,8 +29,8 @@ use serde::{Deserialize, Serialize};
 use crate::env::MakeEnv;
 use crate::eval::{Evaluator, SequentialEvaluator};
 use crate::policy::{ParamInit, PolicySpec};
-use crate::rng::{Stream, derive_seed, rng_from_seed};
-use crate::strategy::{StrategyConfig, TaskInfo};
+use crate::rng::{Rng, Stream, derive_seed, rng_from_seed};
+use crate::strategy::{Strategy, StrategyConfig, TaskInfo};
 use crate::train::{Observer, RunHistory, TrainConfig, train};
 use crate::{Error, Result};
 
@@ -248,6 +248,26 @@ pub fn run_one<E: MakeEnv>(
     evaluator: &mut dyn Evaluator,
     observer: &mut dyn Observer,
 ) -> Result<RunHistory> {
+    let (mut strategy, mut rng) = start_run(cfg, arm, run)?;
+    train(
+        strategy.as_mut(),
+        evaluator,
+        &cfg.train_config(),
+        run,
+        cfg.run_seed(run),
+        &mut rng,
+        observer,
+    )
+}
+
+/// The strategy (at its μ_init) and the generator that run `run` of arm `arm` starts
+/// with. [`run_one`] trains them once; a curriculum trains the same pair through its
+/// stages, calling [`train`] once per stage.
+pub fn start_run<E: MakeEnv>(
+    cfg: &ExperimentConfig<E>,
+    arm: usize,
+    run: usize,
+) -> Result<(Box<dyn Strategy>, Rng)> {
     let env = cfg.env.make();
     let dim = cfg
         .policy
@@ -257,19 +277,13 @@ pub fn run_one<E: MakeEnv>(
         dim,
         &mut rng_from_seed(derive_seed(run_seed, Stream::Init, 0)),
     );
-    let mut strategy = cfg.arms[arm]
+    let strategy = cfg.arms[arm]
         .strategy
         .build(&init, &TaskInfo::of(env.as_ref()))?;
-    let mut rng = rng_from_seed(derive_seed(run_seed, Stream::Strategy, 0));
-    train(
-        strategy.as_mut(),
-        evaluator,
-        &cfg.train_config(),
-        run,
-        run_seed,
-        &mut rng,
-        observer,
-    )
+    Ok((
+        strategy,
+        rng_from_seed(derive_seed(run_seed, Stream::Strategy, 0)),
+    ))
 }
 
 fn aggregate<E>(cfg: &ExperimentConfig<E>, runs: Vec<RunResult>) -> ExperimentResult {
