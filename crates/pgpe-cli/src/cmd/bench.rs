@@ -396,9 +396,10 @@ fn run_cell(exe: &Path, n: usize, p: usize, mode: Mode, threads: usize) -> Resul
 }
 
 fn rollout_bench(a: &RolloutArgs) -> Result<()> {
-    let env: EnvConfig = toml::from_str(&format!("kind = {:?}", a.env)).map_err(
-        |e: toml::de::Error| anyhow::anyhow!("--env {:?}: {}", a.env, e.message().trim()),
-    )?;
+    let env: EnvConfig =
+        toml::from_str(&format!("kind = {:?}", a.env)).map_err(|e: toml::de::Error| {
+            anyhow::anyhow!("--env {:?}: {}", a.env, e.message().trim())
+        })?;
     env.validate()?;
     let spec = env.default_policy();
     let probe = env.make();
