@@ -288,3 +288,52 @@ fn bad_train_settings() {
         "threads",
     );
 }
+
+#[test]
+fn bench_commands_print_their_records() {
+    let o = pgpe(&[
+        "bench",
+        "rollout",
+        "--env",
+        "cartpole",
+        "--seconds",
+        "0.05",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(!lines.is_empty());
+    for v in &lines {
+        assert_eq!(v["env"], "cartpole");
+        assert!(v["steps_per_s"].as_f64().unwrap() > 0.0);
+        assert!(v["threads"].as_u64().unwrap() >= 1);
+    }
+    let o = Command::new(env!("CARGO_BIN_EXE_pgpe"))
+        .args(["bench", "optimizer", "--peers-json"])
+        .env("PEERS_SIZES", "10x4")
+        .env("PEERS_BUDGET_S", "0.05")
+        .env("PEERS_MAX_REPS", "10")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let records: Vec<serde_json::Value> = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter(|l| l.starts_with('{'))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert!(records.len() >= 2, "{records:?}");
+    for r in &records {
+        assert_eq!(r["lib"], "pgpe-rs");
+        assert_eq!((r["n"].as_u64(), r["p"].as_u64()), (Some(10), Some(4)));
+        for key in ["ask_ms", "tell_ms", "gen_ms", "peak_rss_mb"] {
+            assert!(r[key].as_f64().unwrap() >= 0.0, "{key}");
+        }
+        assert!(r["reps"].as_u64().unwrap() >= 1);
+        assert!(r["variant"].is_string());
+    }
+    assert_bad(&pgpe(&["bench", "optimizer", "--dim", "0"]), "--dim");
+    assert_bad(&pgpe(&["bench", "rollout", "--env", "nowhere"]), "nowhere");
+}
