@@ -40,7 +40,21 @@ enum Command {
     Bench(cmd::bench::BenchArgs),
 }
 
+/// Restores the default action of SIGPIPE (Rust ignores it, so a closed pipe such as
+/// `pgpe bench … | head` would make the next `println!` panic); with the default the
+/// process ends quietly, as command-line tools do.
+#[cfg(unix)]
+fn default_sigpipe() {
+    // SAFETY: called once at the start of `main`, before any other thread exists; it only
+    // sets the disposition of one signal to its default.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    default_sigpipe();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         // usage errors in one line (clap's first line names the argument); help and
