@@ -105,22 +105,7 @@ pub const STRETCH_LIMIT: f64 = 30.0;
 pub const PYBRAIN_RANGE: (f64, f64) = (14.0, 26.0);
 /// … and its rate limit per step: (26 − 14)/30.
 pub const PYBRAIN_RATE: f64 = 0.4;
-/// The 12 edges, as vertex pairs, in the order of actions and sensors.
-pub const EDGES: [(usize, usize); 12] = [
-    (0, 1),
-    (0, 2),
-    (0, 4),
-    (1, 3),
-    (1, 5),
-    (2, 3),
-    (2, 6),
-    (3, 7),
-    (4, 5),
-    (4, 6),
-    (5, 7),
-    (6, 7),
-];
-/// All 28 springs: the 12 [`EDGES`] first, then the 12 face and 4 body diagonals.
+/// All 28 springs: the 12 cube edges ([`EDGES`]) first, then the 12 face and 4 body diagonals.
 pub const SPRINGS: [(usize, usize); 28] = [
     (0, 1),
     (0, 2),
@@ -151,6 +136,9 @@ pub const SPRINGS: [(usize, usize); 28] = [
     (2, 5),
     (3, 4),
 ];
+/// The 12 edges, as vertex pairs, in the order of actions and sensors: the first 12
+/// [`SPRINGS`].
+pub const EDGES: &[(usize, usize)] = SPRINGS.split_at(12).0;
 
 /// Which action mapping, observation and reward timing (see the [module docs](self)).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -520,7 +508,6 @@ mod tests {
             assert_eq!(s < 12, (a ^ b).count_ones() == 1);
         }
         assert_eq!(seen.len(), 28);
-        assert_eq!(&SPRINGS[..12], &EDGES);
         assert_eq!(c.contacts(), [1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0]);
     }
 

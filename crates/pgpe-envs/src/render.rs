@@ -406,7 +406,7 @@ fn draw_cube(area: &Area<'_>, pos: &[[[f64; 3]; 8]], dir: [f64; 2], k: usize) ->
             RGBColor(200, 200, 210),
         ))?;
     }
-    for &(a, b) in &EDGES {
+    for &(a, b) in EDGES {
         area.draw(&PathElement::new(
             vec![pts[a], pts[b]],
             RGBColor(31, 119, 180).stroke_width(3),
