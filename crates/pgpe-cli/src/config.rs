@@ -5,6 +5,9 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow};
 use pgpe::experiment::ExperimentConfig;
 use pgpe_envs::EnvConfig;
+use pgpe_envs::curriculum::CurriculumConfig;
+use serde::Deserialize;
+use toml::de::{DeTable, Deserializer, ValueDeserializer};
 
 /// An experiment over the benchmark environments.
 pub type Experiment = ExperimentConfig<EnvConfig>;
@@ -28,27 +31,45 @@ fn key_before(text: &str, offset: usize) -> Option<&str> {
     (!key.is_empty()).then_some(key)
 }
 
-/// Parses TOML text into `T`; the error is one line: `path:line:col: message`.
-pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, path: &Path) -> Result<T> {
-    toml::from_str(text).map_err(|e| {
-        let msg = e.message().trim().replace('\n', " ");
-        match e.span() {
-            Some(span) => {
-                let (line, col) = line_col(text, span.start);
-                match key_before(text, span.start) {
-                    Some(key) => anyhow!("{}:{line}:{col}: `{key}`: {msg}", path.display()),
-                    None => anyhow!("{}:{line}:{col}: {msg}", path.display()),
-                }
-            }
-            None => anyhow!("{}: {msg}", path.display()),
-        }
-    })
+/// One line for a TOML error: `path:line:col: `key`: message`. `table` names the table
+/// the error is inside, if any (`curriculum`), to prefix the key with.
+fn one_line(e: &toml::de::Error, text: &str, path: &Path, table: Option<&str>) -> anyhow::Error {
+    let msg = e.message().trim().replace('\n', " ");
+    let Some(span) = e.span() else {
+        return anyhow!("{}: {msg}", path.display());
+    };
+    let (line, col) = line_col(text, span.start);
+    let key = match (table, key_before(text, span.start)) {
+        // `curriculum = 3`: the key is the table itself
+        (Some(t), Some(k)) if k != t => Some(format!("{t}.{k}")),
+        (Some(t), _) => Some(t.to_string()),
+        (None, k) => k.map(str::to_string),
+    };
+    match key {
+        Some(key) => anyhow!("{}:{line}:{col}: `{key}`: {msg}", path.display()),
+        None => anyhow!("{}:{line}:{col}: {msg}", path.display()),
+    }
 }
 
-/// Reads and parses an experiment file (not yet validated).
-pub fn load_experiment(path: &Path) -> Result<Experiment> {
+/// Reads and parses an experiment file (not yet validated), with its optional
+/// `[curriculum]` table taken out (the experiment itself rejects unknown keys).
+pub fn load_experiment(path: &Path) -> Result<(Experiment, Option<CurriculumConfig>)> {
     let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-    parse_toml(&text, path)
+    parse_experiment(&text, path)
+}
+
+/// [`load_experiment`] on text; errors keep the line and column in `text`.
+fn parse_experiment(text: &str, path: &Path) -> Result<(Experiment, Option<CurriculumConfig>)> {
+    let mut root = DeTable::parse(text).map_err(|e| one_line(&e, text, path, None))?;
+    let curriculum = root
+        .get_mut()
+        .remove("curriculum")
+        .map(|value| CurriculumConfig::deserialize(ValueDeserializer::from(value)))
+        .transpose()
+        .map_err(|e| one_line(&e, text, path, Some("curriculum")))?;
+    let cfg = Experiment::deserialize(Deserializer::from(root))
+        .map_err(|e| one_line(&e, text, path, None))?;
+    Ok((cfg, curriculum))
 }
 
 #[cfg(test)]
@@ -63,5 +84,52 @@ mod tests {
         assert_eq!(key_before(t, 7), Some("runs"));
         assert_eq!(key_before(t, t.len() - 3), Some("kind"));
         assert_eq!(key_before(t, 0), None);
+    }
+
+    const BASE: &str = "name = \"x\"\nenv = { kind = \"grasp\" }\n[[arms]]\nlabel = \"a\"\n";
+
+    #[test]
+    fn curriculum_table_is_taken_out() {
+        let p = Path::new("f.toml");
+        let (cfg, c) = parse_experiment(BASE, p).unwrap();
+        assert_eq!((cfg.name.as_str(), c), ("x", None));
+        let text = format!("{BASE}[curriculum]\nphases = [2, 3]\n");
+        let (_, c) = parse_experiment(&text, p).unwrap();
+        let c = c.unwrap();
+        assert_eq!((c.phases, c.test_episodes), (vec![2, 3], 100));
+        let text = format!("{BASE}[curriculum]\n");
+        assert_eq!(
+            parse_experiment(&text, p).unwrap().1,
+            Some(CurriculumConfig::default())
+        );
+    }
+
+    #[test]
+    fn the_curriculum_experiment_files_load_and_validate() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
+        for name in ["grasp_curriculum.toml", "grasp_curriculum_quick.toml"] {
+            let (cfg, c) = load_experiment(&root.join(name)).unwrap();
+            let c = c.unwrap_or_else(|| panic!("{name}: no [curriculum]"));
+            assert_eq!(c, CurriculumConfig::default(), "{name}");
+            cfg.validate().unwrap();
+            pgpe_envs::curriculum::Curriculum::new(&cfg, &c).unwrap();
+        }
+    }
+
+    #[test]
+    fn errors_keep_line_and_field() {
+        let p = Path::new("f.toml");
+        let text = format!("{BASE}[curriculum]\nphases = \"all\"\n");
+        let e = parse_experiment(&text, p).unwrap_err().to_string();
+        assert!(e.starts_with("f.toml:6:10: `curriculum.phases`:"), "{e}");
+        let text = format!("{BASE}[curriculum]\nphase = [1]\n");
+        let e = parse_experiment(&text, p).unwrap_err().to_string();
+        assert!(e.contains("f.toml:6:") && e.contains("phase"), "{e}");
+        let text = format!("runs = \"two\"\n{BASE}[curriculum]\n");
+        let e = parse_experiment(&text, p).unwrap_err().to_string();
+        assert!(e.starts_with("f.toml:1:8: `runs`:"), "{e}");
+        let text = format!("{BASE}bogus = 1\n");
+        let e = parse_experiment(&text, p).unwrap_err().to_string();
+        assert!(e.contains("bogus"), "{e}");
     }
 }

@@ -18,6 +18,9 @@
 //! rapier3d ([`rigid`], the default feature `rigid`); without it the crate builds
 //! without the engine.
 //!
+//! [`curriculum`] (feature `rigid`) runs the paper's grasping curriculum: one strategy
+//! through the four phases, with success rates after each.
+//!
 //! [`render`] draws a learned controller's episode (GIF and PNG strip).
 //!
 //! [`testing`] holds the conformance checks every environment passes.
@@ -48,6 +51,8 @@
 
 pub mod cartpole;
 pub mod config;
+#[cfg(feature = "rigid")]
+pub mod curriculum;
 pub mod flexcube;
 pub mod render;
 #[cfg(feature = "rigid")]

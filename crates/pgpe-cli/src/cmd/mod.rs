@@ -1,6 +1,7 @@
-//! One module per subcommand.
+//! One module per subcommand, and `curriculum`, the curriculum side of `run`.
 
 pub mod bench;
+pub mod curriculum;
 pub mod list;
 pub mod plot;
 pub mod render;

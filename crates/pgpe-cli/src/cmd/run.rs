@@ -1,13 +1,14 @@
-//! `pgpe run FILE`: an experiment, written to an output folder.
+//! `pgpe run FILE`: an experiment, written to an output folder (a curriculum:
+//! [`super::curriculum`]).
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pgpe::experiment::{ExperimentResult, run_experiment};
+use pgpe::experiment::{ExperimentResult, RunResult, run_experiment};
 use pgpe::output::write_experiment;
-
+use pgpe_envs::curriculum::Curriculum;
 use pgpe_envs::render::SavedController;
 
 use crate::config::{Experiment, load_experiment};
@@ -37,39 +38,54 @@ pub struct RunArgs {
     quiet: bool,
 }
 
+/// The run with the highest finite final mean among `runs` (the last of equals).
+pub(super) fn best_run<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Option<&'a RunResult> {
+    runs.into_iter()
+        .filter(|r| r.history.final_value().is_finite())
+        .max_by(|a, b| a.history.final_value().total_cmp(&b.history.final_value()))
+}
+
+/// The controller of run `r` of `cfg` as `pgpe render` reads it; `episodes` is what the
+/// run played to get there.
+pub(super) fn saved_controller(cfg: &Experiment, r: &RunResult, episodes: u64) -> SavedController {
+    let final_mean = r.history.final_value();
+    SavedController {
+        env: cfg.env.clone(),
+        policy: cfg.policy.clone(),
+        seed: cfg.seed,
+        run: r.history.run,
+        center: r.history.final_center.clone(),
+        final_mean: final_mean.is_finite().then_some(final_mean),
+        episodes,
+    }
+}
+
 /// Writes `best_<arm>.json` per arm into `out`: the final center of the arm's run with
-/// the highest final mean, in the format of `pgpe train --save` (for `pgpe render`).
-fn save_best_runs(out: &Path, cfg: &Experiment, result: &ExperimentResult) -> Result<()> {
+/// the highest final mean, in the format of `pgpe train --save` (for `pgpe render`);
+/// `episodes` gives the episodes a run played.
+pub(super) fn save_best_runs(
+    out: &Path,
+    cfg: &Experiment,
+    result: &ExperimentResult,
+    episodes: &dyn Fn(&RunResult) -> u64,
+) -> Result<()> {
     for (arm, label) in result.labels.iter().enumerate() {
-        let best = result
-            .runs
-            .iter()
-            .filter(|r| r.arm == arm && r.history.final_value().is_finite())
-            .max_by(|a, b| a.history.final_value().total_cmp(&b.history.final_value()));
-        if let Some(r) = best {
-            let saved = SavedController {
-                env: cfg.env.clone(),
-                policy: cfg.policy.clone(),
-                seed: cfg.seed,
-                run: r.history.run,
-                center: r.history.final_center.clone(),
-                final_mean: Some(r.history.final_value()),
-                episodes: r.history.episodes,
-            };
+        if let Some(r) = best_run(result.runs.iter().filter(|r| r.arm == arm)) {
             let name = format!("best_{}.json", super::render::slug(label));
-            super::render::save(&out.join(name), &saved)?;
+            super::render::save(&out.join(name), &saved_controller(cfg, r, episodes(r)))?;
         }
     }
     Ok(())
 }
 
 /// Runs the experiment and writes curves.csv, runs.csv, summary.json, the plots and each
-/// arm's best controller (`best_<arm>.json`).
+/// arm's best controller (`best_<arm>.json`); a file with a `[curriculum]` table runs
+/// the curriculum instead ([`super::curriculum`]).
 pub fn run(args: RunArgs) -> Result<()> {
     if args.threads == Some(0) {
         anyhow::bail!("--threads: must be at least 1");
     }
-    let mut cfg = load_experiment(&args.file)?;
+    let (mut cfg, curriculum) = load_experiment(&args.file)?;
     if let Some(runs) = args.runs {
         cfg.runs = runs;
     }
@@ -81,11 +97,18 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     cfg.validate()
         .with_context(|| format!("{}", args.file.display()))?;
+    let curriculum = curriculum
+        .map(|c| Curriculum::new(&cfg, &c))
+        .transpose()
+        .with_context(|| format!("{}", args.file.display()))?;
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
     // Fail on an unwritable folder before spending the compute.
     std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()))?;
+    if let Some(runner) = curriculum {
+        return super::curriculum::run(runner, &args.file, &out, args.threads, args.quiet);
+    }
     let bar = super::progress_bar((cfg.runs * cfg.arms.len()) as u64, args.quiet, "runs");
     let start = Instant::now();
     let outcome = super::with_threads(args.threads, || {
@@ -96,7 +119,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     match outcome {
         Ok(result) => {
             write_experiment(&out, &cfg, &result, None)?;
-            save_best_runs(&out, &cfg, &result)?;
+            save_best_runs(&out, &cfg, &result, &|r| r.history.episodes)?;
             if !args.quiet {
                 println!(
                     "{}: {} arms × {} runs × {} episodes in {wall:.1} s → {}",

@@ -286,23 +286,30 @@ pub fn start_run<E: MakeEnv>(
     ))
 }
 
-fn aggregate<E>(cfg: &ExperimentConfig<E>, runs: Vec<RunResult>) -> ExperimentResult {
-    let labels: Vec<String> = cfg.arms.iter().map(|a| a.label.clone()).collect();
-    let curves = labels
-        .iter()
-        .enumerate()
-        .map(|(i, label)| {
-            let histories: Vec<&RunHistory> = runs
-                .iter()
-                .filter(|r| r.arm == i)
-                .map(|r| &r.history)
-                .collect();
-            Curve::from_runs(label, &histories)
-        })
-        .collect();
-    ExperimentResult {
-        labels,
-        runs,
-        curves,
+impl ExperimentResult {
+    /// Aggregates finished runs (ordered by (arm, run)) into one curve per arm of
+    /// `labels`, as [`run_experiment`] does; an arm without runs gets an empty curve.
+    pub fn from_runs(labels: Vec<String>, runs: Vec<RunResult>) -> Self {
+        let curves = labels
+            .iter()
+            .enumerate()
+            .map(|(i, label)| {
+                let histories: Vec<&RunHistory> = runs
+                    .iter()
+                    .filter(|r| r.arm == i)
+                    .map(|r| &r.history)
+                    .collect();
+                Curve::from_runs(label, &histories)
+            })
+            .collect();
+        ExperimentResult {
+            labels,
+            runs,
+            curves,
+        }
     }
+}
+
+fn aggregate<E>(cfg: &ExperimentConfig<E>, runs: Vec<RunResult>) -> ExperimentResult {
+    ExperimentResult::from_runs(cfg.arms.iter().map(|a| a.label.clone()).collect(), runs)
 }
