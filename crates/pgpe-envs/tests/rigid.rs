@@ -191,12 +191,22 @@ fn sensors_have_documented_signs() {
     assert!(obs[11].abs() < 1.0);
     let h1 = env.scene().point(2, [0.0, -3.75, 0.0]);
     assert!(h1[2] > h0[2] + 1.0, "hand {h0:?} → {h1:?}");
-    // Foot pressure: standing still, both feet press on the floor.
+    // Foot pressure: at rest, both feet press on the floor, and the floor carries the
+    // robot's weight (within 3 %): the contact forces are forces, not substep impulses.
+    // With zero targets the robot settles into a crouch with its shanks on the floor
+    // too, so the feet carry only part of the weight.
     let mut env = biped(60, false);
     let mut obs = vec![0.0; 41];
     env.reset(Some(1), &mut obs);
     let obs = hold(&mut env, &[0.0; 11], 50);
     assert!(obs[33] > 0.1 && obs[34] > 0.1, "{:?}", &obs[33..35]);
+    let weight = biped::ROBOT_MASS * 9.81;
+    let floor = env.scene().contact_force(0);
+    assert!(
+        (floor / weight - 1.0).abs() < 0.03,
+        "floor {floor} vs {weight}"
+    );
+    assert!(obs[33] + obs[34] <= floor / weight + 1e-9);
     let mut env = grasp(1, 60);
     let mut obs = vec![0.0; 35];
     env.reset(Some(1), &mut obs);

@@ -29,8 +29,10 @@
 //! | 7 | gripper (closes as q grows) | z | [0, 0.9] | 10 |
 //!
 //! Actions y ∈ [−1, 1]⁸ set servo targets across each range as for the biped
-//! ([`super::biped`]); the controller learns the gripper too (the authors' HEAD code
-//! replaced it by a reflex). One physics step of `dt` per action.
+//! ([`super::biped`]); the controller learns the gripper too (default, the paper's 8
+//! learned degrees of freedom). The authors' HEAD code replaced the gripper output by a
+//! reflex; `gripper = "reflex"` restores that ([`Gripper::Reflex`]: close when the grip
+//! point is within `reflex_distance` of the object). One physics step of `dt` per action.
 //!
 //! ## Observation (35, the paper's)
 //!
@@ -46,17 +48,22 @@
 //!
 //! ## Reward, success, phases (ours: the paper gives none of them)
 //!
-//! Per step, with d the distance from the grip point to the object's centre, g = 1 when
-//! both fingers touch the object (else 0) and ℓ the object's rise above its start:
+//! Per step, with d the distance from the grip point to the object's centre, c₁, c₂ = 1
+//! when the fixed / the hinged finger touches the object (else 0) and ℓ the object's rise
+//! above its start ([`reward`]):
 //!
 //! ```text
-//! r = (1 − min(d, 10)/10 + g + 2·clamp(ℓ, 0, 1)) / N,      N = max_steps
+//! r = (1 − min(d, 10)/10 + (c₁ + c₂)/2 + 2·clamp(ℓ, 0, 1)·[d < 1]) / N,      N = max_steps
 //! ```
 //!
-//! so the return is at most 4 ([`Env::max_return`]): approach, hold, lift by one unit. An
-//! episode is a **success** when at its end both fingers touch the object and it is at
-//! least [`LIFT_SUCCESS`] above its start ([`Grasp::success`]). It terminates early when
-//! the object falls off the table.
+//! so the return is at most 4 ([`Env::max_return`]): approach, touch with both fingers,
+//! lift by one unit. The lift counts only while the object is in the hand (d < [`CARRY`]):
+//! without that condition the arm learns to fling the object upwards. Each finger's touch
+//! counts separately, so a touch with one finger is a step on the way to a grip (with a
+//! reward for the grip alone, PGPE rarely finds one within 10⁴ episodes). An episode is a
+//! **success** when at its end both fingers touch the object and it is at least
+//! [`LIFT_SUCCESS`] above its start ([`Grasp::success`]). It terminates early when the
+//! object falls off the table.
 //!
 //! Object placement (x, z) on the table by `phase`: 1 at the table's near edge,
 //! [`EDGE`]; 2 fixed away from the edge, [`CENTRE`] (the file's position); 3 normal
@@ -114,6 +121,8 @@ pub const CENTRE: [f64; 2] = [-6.5, -11.0];
 pub const REGION: [[f64; 2]; 2] = [[-7.5, -5.5], [-11.5, -10.3]];
 /// Phase 3's standard deviation (1 unit = the paper's 10 cm).
 pub const SIGMA: f64 = 1.0;
+/// The lift term counts while the object's centre is this near the grip point.
+pub const CARRY: f64 = 1.0;
 /// A success lifts the object at least this far.
 pub const LIFT_SUCCESS: f64 = 0.5;
 /// Object radius and half length of its cylindrical part.
@@ -131,6 +140,22 @@ pub struct GraspConfig {
     pub dt: f64,
     /// Coulomb friction coefficient of every contact (default: 1.0).
     pub friction: f64,
+    /// Who drives the gripper (default: the controller, [`Gripper::Learned`]).
+    pub gripper: Gripper,
+    /// [`Gripper::Reflex`] closes when the grip point is nearer than this to the object's
+    /// centre (default: 0.75 units).
+    pub reflex_distance: f64,
+}
+
+/// Who drives the gripper joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Gripper {
+    /// The controller's 8th output sets the gripper's target like any joint's.
+    Learned,
+    /// The authors' reflex (reference spec §3.4.3): the 8th output is overwritten by
+    /// +1 (close) when the grip point is within `reflex_distance` of the object, else −1.
+    Reflex,
 }
 
 impl Default for GraspConfig {
@@ -140,6 +165,8 @@ impl Default for GraspConfig {
             max_steps: 300,
             dt: 0.01,
             friction: 1.0,
+            gripper: Gripper::Learned,
+            reflex_distance: 0.75,
         }
     }
 }
@@ -158,6 +185,9 @@ impl GraspConfig {
         }
         if !(self.friction >= 0.0 && self.friction.is_finite()) {
             return Err(pgpe::Error::invalid("env.friction", "must be ≥ 0"));
+        }
+        if !(self.reflex_distance > 0.0 && self.reflex_distance.is_finite()) {
+            return Err(pgpe::Error::invalid("env.reflex_distance", "must be > 0"));
         }
         Ok(())
     }
@@ -363,6 +393,13 @@ impl Grasp {
         self.scene.position(self.bodies.object)[1] - self.object_start[1]
     }
 
+    /// Distance from the grip point to the object's centre.
+    pub fn distance(&self) -> f64 {
+        let g = self.grip_point();
+        let p = self.scene.position(self.bodies.object);
+        ((g[0] - p[0]).powi(2) + (g[1] - p[1]).powi(2) + (g[2] - p[2]).powi(2)).sqrt()
+    }
+
     /// Whether both fingers touch the object.
     pub fn holding(&self) -> bool {
         let (palm, f2, o) = (self.bodies.palm, self.bodies.finger2, self.bodies.object);
@@ -429,14 +466,19 @@ impl Env for Grasp {
             let [lo, hi] = LIMITS[j];
             targets[j] = lo + (action[j].clamp(-1.0, 1.0) + 1.0) / 2.0 * (hi - lo);
         }
+        if self.config.gripper == Gripper::Reflex {
+            let [lo, hi] = LIMITS[JOINTS - 1];
+            let near = self.distance() < self.config.reflex_distance;
+            targets[JOINTS - 1] = if near { hi } else { lo };
+        }
         self.scene.set_targets(&targets);
         self.scene.step();
         self.observe(obs);
-        let g = self.grip_point();
+        let d = self.distance();
         let p = self.scene.position(self.bodies.object);
-        let d = ((g[0] - p[0]).powi(2) + (g[1] - p[1]).powi(2) + (g[2] - p[2]).powi(2)).sqrt();
-        let hold = if self.holding() { 1.0 } else { 0.0 };
-        let r = 1.0 - d.min(10.0) / 10.0 + hold + 2.0 * self.lift().clamp(0.0, 1.0);
+        let (palm, f2, o) = (self.bodies.palm, self.bodies.finger2, self.bodies.object);
+        let touching = [palm, f2].map(|f| self.scene.contact_force_with(f, Some(o)) > 0.0);
+        let r = reward(d, touching, self.lift());
         let terminated = p[1] < TABLE_TOP - 0.5;
         Transition {
             reward: r / f64::from(self.config.max_steps),
@@ -455,6 +497,19 @@ impl Env for Grasp {
     }
 }
 
+/// Reward of one step before the 1/N scaling: approach 1 − min(d, 10)/10, ½ per finger
+/// touching the object, and 2·clamp(ℓ, 0, 1) while the object is within [`CARRY`] of
+/// the grip point (see the [module docs](self)).
+pub fn reward(d: f64, touching: [bool; 2], lift: f64) -> f64 {
+    let touch = 0.5 * touching.iter().filter(|&&t| t).count() as f64;
+    let carried = if d < CARRY {
+        2.0 * lift.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    1.0 - d.min(10.0) / 10.0 + touch + carried
+}
+
 /// The fraction of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, that
 /// `policy` with parameters `params` ends in a [success](Grasp::success).
 pub fn success_rate(
@@ -470,7 +525,7 @@ pub fn success_rate(
     let mut wins = 0u64;
     for e in 0..episodes {
         net.reset();
-        env.reset(Some(seed + e), &mut obs);
+        env.reset(Some(seed.wrapping_add(e)), &mut obs);
         loop {
             net.act(params, &obs, &mut act);
             if env.step(&act, &mut obs).done() {
@@ -480,4 +535,63 @@ pub fn success_rate(
         wins += u64::from(env.success());
     }
     Ok(wins as f64 / episodes.max(1) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reward_terms_by_hand() {
+        // Far away: approach only, clamped at d = 10.
+        assert_eq!(reward(12.0, [false, false], 0.0), 0.0);
+        assert_eq!(reward(2.5, [false, false], 0.0), 0.75);
+        // Each finger's touch is worth ½.
+        assert_eq!(reward(0.5, [true, false], 0.0), 0.95 + 0.5);
+        assert_eq!(reward(0.5, [true, true], 0.0), 0.95 + 1.0);
+        // The lift counts only while the object is in the hand, and at most one unit.
+        assert_eq!(reward(0.5, [true, true], 0.25), 0.95 + 1.0 + 0.5);
+        assert_eq!(reward(0.5, [true, true], 3.0), 0.95 + 1.0 + 2.0);
+        assert_eq!(reward(1.5, [false, false], 3.0), 0.85);
+        assert_eq!(reward(0.0, [true, true], -1.0), 2.0);
+        // The bound behind `max_return` = 4.
+        assert_eq!(reward(0.0, [true, true], 1.0), 4.0);
+    }
+
+    #[test]
+    fn the_reflex_keeps_the_gripper_open_away_from_the_object() {
+        let run = |gripper| {
+            let mut env = Grasp::new(GraspConfig {
+                gripper,
+                max_steps: 40,
+                ..GraspConfig::default()
+            })
+            .unwrap();
+            let mut obs = [0.0; OBS_DIM];
+            env.reset(Some(1), &mut obs);
+            let mut action = [0.0; JOINTS];
+            action[JOINTS - 1] = 1.0;
+            for _ in 0..40 {
+                env.step(&action, &mut obs);
+            }
+            assert!(env.distance() > 1.0);
+            env.scene().joint_angle(JOINTS - 1)
+        };
+        assert!(run(Gripper::Learned) > 0.2);
+        assert!(run(Gripper::Reflex).abs() < 0.05);
+    }
+
+    #[test]
+    fn bad_reflex_distance_is_named() {
+        let bad = GraspConfig {
+            reflex_distance: 0.0,
+            ..GraspConfig::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("env.reflex_distance")
+        );
+    }
 }

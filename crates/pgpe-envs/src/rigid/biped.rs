@@ -39,7 +39,7 @@
 //! | 0–10 | joint angles scaled by the stops: 2(q − lo)/(hi − lo) − 1 |
 //! | 11–21 | joint rates q̇/20 |
 //! | 22–32 | joint forces: the servo torques τ/τ_max ∈ [−1, 1] |
-//! | 33, 34 | foot pressure L, R: summed contact normal force over the robot's weight |
+//! | 33, 34 | foot pressure L, R: summed contact normal force over the robot's weight (a body's contact forces balance its weight at rest; with zero targets the robot crouches onto its shanks, so its feet then read ≈ 0.2 each) |
 //! | 35–37 | head orientation ([`Scene::orientation`] of the torso, which carries the head) / π |
 //! | 38–40 | head acceleration: finite difference of the head centre's velocity / 100 |
 //!
