@@ -139,6 +139,13 @@ fn curriculum_writes_every_output() {
         assert!(rates.iter().all(|r| (0.0..=1.0).contains(r)), "{rates:?}");
         let mean = p["success_mean"].as_f64().unwrap();
         assert!((0.0..=1.0).contains(&mean));
+        let held = p["held_rates"].as_array().unwrap();
+        assert_eq!(held.len(), 2);
+        for (h, s) in held.iter().zip(&rates) {
+            let h = h.as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&h) && *s <= h, "held {h} < success {s}");
+        }
+        assert!(p["held_mean"].is_f64());
         assert_eq!(p["runs"], serde_json::json!([0, 1]));
     }
     let md = std::fs::read_to_string(out.join("success.md")).unwrap();

@@ -15,7 +15,7 @@
 //! state (centre, σ, baseline, generator). Phase p of run r resets its episodes with the
 //! seeds of `derive_seed(run_seed(r), Episode, 1000 + p)`, so each phase sees fresh
 //! episodes. After each phase, each run's end-of-phase controller
-//! (`history.final_center`) is tested with [`success_rate`] on `test_episodes` fresh
+//! (`history.final_center`) is tested with [`grasp_rates`] on `test_episodes` fresh
 //! episodes of that phase, reset with seeds [`TEST_SEED`], [`TEST_SEED`] + 1, … (never
 //! used in training); for phase 4 these are fresh uniform object positions.
 //!
@@ -42,7 +42,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::EnvConfig;
-use crate::rigid::arm::{GraspConfig, success_rate};
+use crate::rigid::arm::{GraspConfig, GraspRates, grasp_rates};
 
 /// Seed of the first success-rate episode (far from the training episodes' derived seeds).
 pub const TEST_SEED: u64 = 9_000_000;
@@ -119,6 +119,9 @@ pub struct PhaseResult {
     /// Per arm, the success rate in [0, 1] of each of its finished runs' end-of-phase
     /// controller, in run order (the order of the arm's entries in `result.runs`).
     pub success: Vec<Vec<f64>>,
+    /// Per arm, like `success`, the fraction of test episodes that end with both fingers
+    /// on the object, lifted or not.
+    pub held: Vec<Vec<f64>>,
     /// Wall time of the phase (training and success rates), in seconds.
     pub wall_s: f64,
 }
@@ -126,9 +129,18 @@ pub struct PhaseResult {
 impl PhaseResult {
     /// Mean success rate of arm `arm` over its runs (NaN without runs).
     pub fn success_mean(&self, arm: usize) -> f64 {
-        let rates = self.success.get(arm).map_or(&[][..], Vec::as_slice);
-        rates.iter().sum::<f64>() / rates.len() as f64
+        mean_of(self.success.get(arm))
     }
+
+    /// Mean held-at-the-end rate of arm `arm` over its runs (NaN without runs).
+    pub fn held_mean(&self, arm: usize) -> f64 {
+        mean_of(self.held.get(arm))
+    }
+}
+
+fn mean_of(rates: Option<&Vec<f64>>) -> f64 {
+    let rates = rates.map_or(&[][..], Vec::as_slice);
+    rates.iter().sum::<f64>() / rates.len() as f64
 }
 
 /// A phase stopped by an error; `partial` holds the runs that finished it.
@@ -252,8 +264,8 @@ impl CurriculumResult {
                 phases.len()
             );
         }
-        t += "\n| arm | phase | final mean return | success (own phase) | runs' rates |\n\
-              |---|---|---:|---:|---|\n";
+        t += "\n| arm | phase | final mean return | held at the end | success (own phase) | runs' success rates |\n\
+              |---|---|---:|---:|---:|---|\n";
         for (arm, label) in self.labels.iter().enumerate() {
             for phase in &self.phases {
                 let final_mean = phase
@@ -269,8 +281,9 @@ impl CurriculumResult {
                     .map(|v| format!("{v:.2}"))
                     .collect();
                 t += &format!(
-                    "| {label} | {} | {final_mean:.3} | {:.3} | {} |\n",
+                    "| {label} | {} | {final_mean:.3} | {:.3} | {:.3} | {} |\n",
                     phase.phase,
+                    phase.held_mean(arm),
                     phase.success_mean(arm),
                     rates.join(", ")
                 );
@@ -280,7 +293,8 @@ impl CurriculumResult {
         t += &format!(
             "\nSuccess: each run's controller at the end of a phase on {} fresh episodes of \
              that phase (seeds {TEST_SEED}, {TEST_SEED} + 1, …, never used in training); for \
-             the last phase ({last}) these are fresh object positions.\n",
+             the last phase ({last}) these are fresh object positions. Held: the episode ends \
+             with both fingers on the object; success: held and lifted at least 0.5.\n",
             self.curriculum.test_episodes
         );
         t
@@ -306,6 +320,8 @@ impl CurriculumResult {
                             final_std: summary.as_ref().and_then(|s| finite(s.final_std)),
                             success_mean: finite(phase.success_mean(arm)),
                             success_rates: phase.success.get(arm).cloned().unwrap_or_default(),
+                            held_mean: finite(phase.held_mean(arm)),
+                            held_rates: phase.held.get(arm).cloned().unwrap_or_default(),
                             runs: phase
                                 .result
                                 .runs
@@ -377,6 +393,10 @@ pub struct SuccessPhase {
     pub success_mean: Option<f64>,
     /// Each run's success rate, in the order of `runs`.
     pub success_rates: Vec<f64>,
+    /// Mean over runs of the rate of episodes ending with both fingers on the object.
+    pub held_mean: Option<f64>,
+    /// Each run's held-at-the-end rate, in the order of `runs`.
+    pub held_rates: Vec<f64>,
     /// The run indices.
     pub runs: Vec<usize>,
 }
@@ -522,7 +542,7 @@ impl Curriculum {
         let train_cfg = c.train_config();
         let test_episodes = self.curriculum.test_episodes;
         let done = &self.done;
-        let outcomes: Vec<Result<(RunHistory, f64)>> = self
+        let outcomes: Vec<Result<(RunHistory, GraspRates)>> = self
             .jobs
             .par_iter_mut()
             .with_max_len(1)
@@ -544,27 +564,29 @@ impl Curriculum {
                     &mut job.rng,
                     &mut count,
                 )?;
-                let rate = success_rate(
+                let rates = grasp_rates(
                     grasp,
                     &c.policy,
                     &history.final_center,
                     TEST_SEED,
                     test_episodes,
                 )?;
-                Ok((history, rate))
+                Ok((history, rates))
             })
             .collect();
         let mut runs = Vec::with_capacity(outcomes.len());
         let mut success = vec![Vec::new(); c.arms.len()];
+        let mut held = vec![Vec::new(); c.arms.len()];
         let mut first_error = None;
         for (job, outcome) in self.jobs.iter().zip(outcomes) {
             match outcome {
-                Ok((history, rate)) => {
+                Ok((history, rates)) => {
                     runs.push(RunResult {
                         arm: job.arm,
                         history,
                     });
-                    success[job.arm].push(rate);
+                    success[job.arm].push(rates.success);
+                    held[job.arm].push(rates.held);
                 }
                 Err(e) => {
                     if first_error.is_none() {
@@ -584,6 +606,7 @@ impl Curriculum {
             ),
             config: c,
             success,
+            held,
             wall_s: start.elapsed().as_secs_f64(),
         };
         Some(match first_error {
@@ -751,11 +774,13 @@ mod tests {
                 panic!("grasp")
             };
             assert_eq!(g.phase, c.phases[k]);
-            let rates: Vec<f64> = hand
+            let rates: Vec<GraspRates> = hand
                 .iter()
-                .map(|h| success_rate(g, &cfg.policy, &h[k].final_center, TEST_SEED, 3).unwrap())
+                .map(|h| grasp_rates(g, &cfg.policy, &h[k].final_center, TEST_SEED, 3).unwrap())
                 .collect();
-            assert_eq!(phase.success, vec![rates]);
+            let success: Vec<f64> = rates.iter().map(|r| r.success).collect();
+            let held: Vec<f64> = rates.iter().map(|r| r.held).collect();
+            assert_eq!((&phase.success, &phase.held), (&vec![success], &vec![held]));
         }
         // phase 2 of run 1 starts where phase 1 ended: not from μ_init
         assert_ne!(hand[1][0].final_center, hand[1][1].final_center);
@@ -787,6 +812,11 @@ mod tests {
         for p in &s.arms[0].phases {
             assert_eq!((p.success_rates.len(), p.runs.clone()), (2, vec![0, 1]));
             assert!(p.success_rates.iter().all(|r| (0.0..=1.0).contains(r)));
+            assert_eq!(p.held_rates.len(), 2);
+            // A success is held at the end, so no run succeeds more often than it holds.
+            for (s, h) in p.success_rates.iter().zip(&p.held_rates) {
+                assert!((0.0..=1.0).contains(h) && s <= h);
+            }
             assert!(p.final_mean.is_some());
         }
         let dir = tempfile::tempdir().unwrap();

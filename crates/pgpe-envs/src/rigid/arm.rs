@@ -510,19 +510,29 @@ pub fn reward(d: f64, touching: [bool; 2], lift: f64) -> f64 {
     1.0 - d.min(10.0) / 10.0 + touch + carried
 }
 
-/// The fraction of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, that
-/// `policy` with parameters `params` ends in a [success](Grasp::success).
-pub fn success_rate(
+/// Outcome rates of a controller over test episodes ([`grasp_rates`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GraspRates {
+    /// Fraction of episodes that end in a [success](Grasp::success): held and lifted.
+    pub success: f64,
+    /// Fraction of episodes that end with both fingers on the object
+    /// ([`Grasp::holding`]), lifted or not: how often the controller grips at all.
+    pub held: f64,
+}
+
+/// The outcome rates of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, of
+/// `policy` with parameters `params` (episodes = 0 gives zero rates).
+pub fn grasp_rates(
     config: &GraspConfig,
     policy: &PolicySpec,
     params: &[f64],
     seed: u64,
     episodes: u64,
-) -> pgpe::Result<f64> {
+) -> pgpe::Result<GraspRates> {
     let mut env = Grasp::new(config.clone())?;
     let mut net = policy.build(OBS_DIM, JOINTS);
     let (mut obs, mut act) = ([0.0; OBS_DIM], [0.0; JOINTS]);
-    let mut wins = 0u64;
+    let (mut wins, mut held) = (0u64, 0u64);
     for e in 0..episodes {
         net.reset();
         env.reset(Some(seed.wrapping_add(e)), &mut obs);
@@ -533,8 +543,13 @@ pub fn success_rate(
             }
         }
         wins += u64::from(env.success());
+        held += u64::from(env.holding());
     }
-    Ok(wins as f64 / episodes.max(1) as f64)
+    let n = episodes.max(1) as f64;
+    Ok(GraspRates {
+        success: wins as f64 / n,
+        held: held as f64 / n,
+    })
 }
 
 #[cfg(test)]
