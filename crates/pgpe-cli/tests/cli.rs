@@ -1,39 +1,17 @@
 //! The `pgpe` binary end to end: the smoke experiment, train, list, plot, and every kind
 //! of bad input (one line on stderr naming the field or path, exit code 2, no panic).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Command;
+mod common;
 
-fn pgpe(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pgpe"))
-        .args(args)
-        .current_dir(repo_root())
-        .output()
-        .expect("run pgpe")
-}
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+use common::*;
 
 fn smoke() -> String {
     repo_root()
         .join("experiments/smoke.toml")
         .display()
         .to_string()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Asserts a clean failure: exit 2, one line on stderr mentioning `needle`.
-fn assert_bad(o: &Output, needle: &str) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    assert!(err.contains(needle), "{needle:?} not in {err}");
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

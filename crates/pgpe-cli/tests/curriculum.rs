@@ -2,28 +2,9 @@
 //! end (every output file, success.json's shape, the thread count), and bad tables.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn pgpe(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pgpe"))
-        .args(args)
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."))
-        .output()
-        .expect("run pgpe")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// Asserts a clean failure: exit 2, one line on stderr mentioning `needle`.
-fn assert_bad(o: &Output, needle: &str) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    assert!(err.contains(needle), "{needle:?} not in {err}");
-}
+use common::*;
 
 /// 1 arm × 2 runs × 8 episodes of 20 steps per phase.
 const TINY: &str = r#"name = "tiny_curriculum"
@@ -60,10 +41,6 @@ fn run(file: &Path, out: &Path, extra: &[&str]) -> String {
     let o = pgpe(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
 #[test]
@@ -143,7 +120,10 @@ fn curriculum_writes_every_output() {
         assert_eq!(held.len(), 2);
         for (h, s) in held.iter().zip(&rates) {
             let h = h.as_f64().unwrap();
-            assert!((0.0..=1.0).contains(&h) && *s <= h, "held {h} < success {s}");
+            assert!(
+                (0.0..=1.0).contains(&h) && *s <= h,
+                "held {h} < success {s}"
+            );
         }
         assert!(p["held_mean"].is_f64());
         assert_eq!(p["runs"], serde_json::json!([0, 1]));

@@ -1,25 +1,10 @@
 //! `pgpe train --save` → `pgpe render`, the environment's default controller, and the
 //! best controller per arm that `pgpe run` keeps.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
+mod common;
 
-fn pgpe(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_pgpe"))
-        .args(args)
-        .current_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("../.."))
-        .output()
-        .expect("run pgpe")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn json(path: &Path) -> serde_json::Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
+use common::*;
 
 #[test]
 fn train_save_then_render() {
