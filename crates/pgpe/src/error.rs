@@ -91,6 +91,21 @@ pub enum Error {
         /// One line saying where and what.
         message: String,
     },
+    /// A file was written for another configuration than the one now requested.
+    #[error(
+        "{} was written for a different experiment ({field}: was {stored}, now {requested})",
+        path.display()
+    )]
+    ConfigMismatch {
+        /// The file.
+        path: PathBuf,
+        /// The first field that differs (`episodes`, `arms[1].strategy.samples`).
+        field: String,
+        /// Its value in the file (compact JSON, shortened), or `absent`.
+        stored: String,
+        /// Its value now (compact JSON, shortened), or `absent`.
+        requested: String,
+    },
     /// Plotting failed.
     #[error("plot {}: {message}", path.display())]
     Plot {

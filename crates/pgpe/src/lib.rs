@@ -47,6 +47,7 @@ pub mod fast;
 pub mod output;
 pub mod policy;
 pub mod rng;
+mod serde_float;
 pub mod strategy;
 pub mod testing;
 pub mod train;

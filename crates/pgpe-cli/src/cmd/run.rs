@@ -1,13 +1,15 @@
 //! `pgpe run FILE`: an experiment, written to an output folder (a curriculum:
-//! [`super::curriculum`]).
+//! [`super::curriculum`]). Each finished run is also kept in `OUT/runs/`
+//! ([`pgpe::output::RunStore`]) as it finishes, and `--resume` finishes an interrupted
+//! experiment from there.
 
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pgpe::experiment::{ExperimentResult, RunResult, run_experiment};
-use pgpe::output::write_experiment;
+use pgpe::experiment::{ExperimentResult, RunResult, resume_experiment};
+use pgpe::output::{RunStore, write_experiment};
 use pgpe_envs::curriculum::Curriculum;
 use pgpe_envs::render::SavedController;
 
@@ -36,6 +38,12 @@ pub struct RunArgs {
     /// No progress bar and no table on stdout.
     #[arg(long)]
     quiet: bool,
+    /// Finish an interrupted run into the same --out DIR: keep the runs saved in DIR/runs/
+    /// and play only the missing ones (the file and overrides must give the same
+    /// experiment). The outputs equal those of one uninterrupted run; the progress bar
+    /// counts the missing runs.
+    #[arg(long)]
+    resume: bool,
 }
 
 /// The run with the highest finite final mean among `runs` (the last of equals).
@@ -79,8 +87,9 @@ pub(super) fn save_best_runs(
 }
 
 /// Runs the experiment and writes curves.csv, runs.csv, summary.json, the plots and each
-/// arm's best controller (`best_<arm>.json`); a file with a `[curriculum]` table runs
-/// the curriculum instead ([`super::curriculum`]).
+/// arm's best controller (`best_<arm>.json`), saving each run in `runs/` as it finishes;
+/// with `--resume`, only the runs not yet in `runs/`. A file with a `[curriculum]` table
+/// runs the curriculum instead ([`super::curriculum`]; no `--resume`).
 pub fn run(args: RunArgs) -> Result<()> {
     if args.threads == Some(0) {
         anyhow::bail!("--threads: must be at least 1");
@@ -97,6 +106,12 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     cfg.validate()
         .with_context(|| format!("{}", args.file.display()))?;
+    if args.resume && curriculum.is_some() {
+        anyhow::bail!(
+            "--resume: not supported for a curriculum ({} has a [curriculum] table)",
+            args.file.display()
+        );
+    }
     let curriculum = curriculum
         .map(|c| Curriculum::new(&cfg, &c))
         .transpose()
@@ -104,15 +119,26 @@ pub fn run(args: RunArgs) -> Result<()> {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-    // Fail on an unwritable folder before spending the compute.
-    std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()))?;
-    if let Some(runner) = curriculum {
-        return super::curriculum::run(runner, &args.file, &out, args.threads, args.quiet);
-    }
-    let bar = super::progress_bar((cfg.runs * cfg.arms.len()) as u64, args.quiet, "runs");
+    // Every run is saved in OUT/runs/ as it finishes; a new experiment first clears what
+    // an older one saved there, `--resume` reads it back.
+    let (store, finished) = if args.resume {
+        RunStore::open(&out, &cfg).context("--resume")?
+    } else {
+        // Fail on an unwritable folder before spending the compute.
+        std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()))?;
+        if let Some(runner) = curriculum {
+            return super::curriculum::run(runner, &args.file, &out, args.threads, args.quiet);
+        }
+        (RunStore::create(&out, &cfg)?, Vec::new())
+    };
+    let total = cfg.runs * cfg.arms.len();
+    let resumed = finished.len();
+    let bar = super::progress_bar((total - resumed) as u64, args.quiet, "runs");
     let start = Instant::now();
     let outcome = super::with_threads(args.threads, || {
-        run_experiment(&cfg, &|p| bar.set_position(p.done as u64))
+        resume_experiment(&cfg, finished, &|r| store.save(r), &|p| {
+            bar.set_position(p.done as u64)
+        })
     })?;
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
@@ -121,8 +147,15 @@ pub fn run(args: RunArgs) -> Result<()> {
             write_experiment(&out, &cfg, &result, None)?;
             save_best_runs(&out, &cfg, &result, &|r| r.history.episodes)?;
             if !args.quiet {
+                let resumed = match resumed {
+                    0 => String::new(),
+                    n => format!(
+                        " ({n} of {total} runs were done before, in {})",
+                        store.dir().display()
+                    ),
+                };
                 println!(
-                    "{}: {} arms × {} runs × {} episodes in {wall:.1} s → {}",
+                    "{}: {} arms × {} runs × {} episodes in {wall:.1} s{resumed} → {}",
                     cfg.name,
                     cfg.arms.len(),
                     cfg.runs,

@@ -4,7 +4,10 @@
 //! strategies to compare (arms), the number of independent runs (40 in the paper) and
 //! the episode budget. [`run_experiment`] plays every (arm, run) pair in parallel and
 //! aggregates each arm's runs into a [`Curve`]: mean and sample standard deviation over
-//! runs at every grid point (the paper plots mean ± ½ std).
+//! runs at every grid point (the paper plots mean ± ½ std). [`resume_experiment`] plays
+//! only the pairs not yet finished (an interrupted experiment, its finished runs read
+//! back with [`crate::output::RunStore`]) and hands each new run to a callback as it
+//! finishes.
 //!
 //! Randomness of run r (the same for every arm, so arms are compared on the same start
 //! states and the same μ_init):
@@ -94,7 +97,7 @@ pub struct ExperimentConfig<E> {
     pub arms: Vec<Arm>,
 }
 
-impl<E: MakeEnv> ExperimentConfig<E> {
+impl<E> ExperimentConfig<E> {
     /// The per-run training settings.
     pub fn train_config(&self) -> TrainConfig {
         TrainConfig {
@@ -104,6 +107,51 @@ impl<E: MakeEnv> ExperimentConfig<E> {
         }
     }
 
+    /// The seed of run `r`.
+    pub fn run_seed(&self, run: usize) -> u64 {
+        derive_seed(self.seed, Stream::Run, run as u64)
+    }
+
+    /// Why `r` cannot be a finished run of this experiment (its arm or run out of range,
+    /// another seed or curve grid), or `None` if it can.
+    pub(crate) fn run_mismatch(&self, r: &RunResult) -> Option<String> {
+        let h = &r.history;
+        if r.arm >= self.arms.len() {
+            return Some(format!(
+                "arm {} out of range (the experiment has {} arms)",
+                r.arm,
+                self.arms.len()
+            ));
+        }
+        if h.run >= self.runs {
+            return Some(format!("run {} out of range (runs = {})", h.run, self.runs));
+        }
+        if h.seed != self.run_seed(h.run) {
+            return Some(format!(
+                "run {} has seed {}, expected {} (from seed = {})",
+                h.run,
+                h.seed,
+                self.run_seed(h.run),
+                self.seed
+            ));
+        }
+        if h.grid != self.train_config().grid() || h.values.len() != h.grid.len() {
+            return Some(format!(
+                "run {} has {} curve values on a grid of {} points, expected {} \
+                 (episodes = {}, record_every = {})",
+                h.run,
+                h.values.len(),
+                h.grid.len(),
+                self.train_config().grid().len(),
+                self.episodes,
+                self.record_every
+            ));
+        }
+        None
+    }
+}
+
+impl<E: MakeEnv> ExperimentConfig<E> {
     /// Checks everything that can be checked before running; errors name the field
     /// (`arms[1].strategy.samples`).
     pub fn validate(&self) -> Result<()> {
@@ -139,11 +187,6 @@ impl<E: MakeEnv> ExperimentConfig<E> {
         }
         Ok(())
     }
-
-    /// The seed of run `r`.
-    pub fn run_seed(&self, run: usize) -> u64 {
-        derive_seed(self.seed, Stream::Run, run as u64)
-    }
 }
 
 /// One finished (arm, run).
@@ -175,20 +218,44 @@ pub struct ExperimentFailure {
     pub partial: ExperimentResult,
 }
 
-/// Progress of an experiment, reported after each finished run.
+/// Progress of an experiment, reported after each finished run. It counts the runs this
+/// call plays: all of them in [`run_experiment`], the missing ones in
+/// [`resume_experiment`].
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
     /// Runs finished so far (over all arms).
     pub done: usize,
-    /// Runs in total.
+    /// Runs to play in total.
     pub total: usize,
 }
 
 /// Plays every (arm, run) of `cfg` on the current rayon pool (install a pool to choose the
 /// thread count) and aggregates the curves. `on_progress` is called after each run.
-/// Results are bitwise identical for any thread count.
+/// Results are bitwise identical for any thread count. A failed run does not stop the
+/// others; the failure holds every run that finished.
 pub fn run_experiment<E: MakeEnv + Clone + 'static>(
     cfg: &ExperimentConfig<E>,
+    on_progress: &(dyn Fn(Progress) + Sync),
+) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
+    resume_experiment(cfg, Vec::new(), &|_| Ok(()), on_progress)
+}
+
+/// [`run_experiment`] for an experiment of which the runs `finished` are already done
+/// (in any order; e.g. read back from disk after an interruption): plays only the
+/// missing (arm, run) pairs and aggregates all of them, so the result is exactly that
+/// of one uninterrupted [`run_experiment`] (runs are independent and seeded by their
+/// index).
+///
+/// `on_run` is called once with each newly finished run, on the worker thread that
+/// played it and before `on_progress` (to persist it at once); an error from it is
+/// reported like a failed run (the run itself is kept in the result) and does not stop
+/// the other runs. A finished run that cannot belong to `cfg` (arm or run out of range,
+/// another seed or curve grid, given twice) is an [`Error::InvalidConfig`] naming
+/// `finished[i]`, before anything runs.
+pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
+    cfg: &ExperimentConfig<E>,
+    finished: Vec<RunResult>,
+    on_run: &(dyn Fn(&RunResult) -> Result<()> + Sync),
     on_progress: &(dyn Fn(Progress) + Sync),
 ) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
     let fail = |error| {
@@ -198,37 +265,58 @@ pub fn run_experiment<E: MakeEnv + Clone + 'static>(
         })
     };
     cfg.validate().map_err(fail)?;
+    // one slot per job, job = arm × runs + run: (arm, run) order
+    let mut slots: Vec<Option<RunResult>> = (0..cfg.arms.len() * cfg.runs).map(|_| None).collect();
+    for (i, r) in finished.into_iter().enumerate() {
+        let field = || format!("finished[{i}]");
+        if let Some(why) = cfg.run_mismatch(&r) {
+            return Err(fail(Error::invalid(field(), why)));
+        }
+        let slot = &mut slots[r.arm * cfg.runs + r.history.run];
+        if slot.is_some() {
+            let why = format!("run {} of arm {} is given twice", r.history.run, r.arm);
+            return Err(fail(Error::invalid(field(), why)));
+        }
+        *slot = Some(r);
+    }
+    let todo: Vec<usize> = (0..slots.len()).filter(|&j| slots[j].is_none()).collect();
     let make: Arc<dyn MakeEnv> = Arc::new(cfg.env.clone());
-    let total = cfg.arms.len() * cfg.runs;
+    let total = todo.len();
     let done = AtomicUsize::new(0);
-    let outcomes: Vec<Result<RunResult>> = (0..total)
-        .into_par_iter()
+    // per job: the finished run, if any, and the error, if any
+    let outcomes: Vec<(Option<RunResult>, Option<Error>)> = todo
+        .par_iter()
         .with_max_len(1)
-        .map(|job| {
+        .map(|&job| {
             let (arm, run) = (job / cfg.runs, job % cfg.runs);
             let mut evaluator = SequentialEvaluator::from_arc(&make, &cfg.policy);
-            let history = run_one(cfg, arm, run, &mut evaluator, &mut ());
+            let outcome = match run_one(cfg, arm, run, &mut evaluator, &mut ()) {
+                Ok(history) => {
+                    let r = RunResult { arm, history };
+                    let error = on_run(&r).err();
+                    (Some(r), error)
+                }
+                Err(e) => {
+                    let error = Error::Arm {
+                        label: cfg.arms[arm].label.clone(),
+                        source: Box::new(e),
+                    };
+                    (None, Some(error))
+                }
+            };
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             on_progress(Progress { done: d, total });
-            history.map(|history| RunResult { arm, history })
+            outcome
         })
         .collect();
-    let mut runs = Vec::with_capacity(total);
     let mut first_error = None;
-    for (job, outcome) in outcomes.into_iter().enumerate() {
-        match outcome {
-            Ok(r) => runs.push(r),
-            Err(e) => {
-                if first_error.is_none() {
-                    first_error = Some(Error::Arm {
-                        label: cfg.arms[job / cfg.runs].label.clone(),
-                        source: Box::new(e),
-                    });
-                }
-            }
+    for (&job, (run, error)) in todo.iter().zip(outcomes) {
+        slots[job] = run;
+        if first_error.is_none() {
+            first_error = error;
         }
     }
-    let result = aggregate(cfg, runs);
+    let result = aggregate(cfg, slots.into_iter().flatten().collect());
     match first_error {
         None => Ok(result),
         Some(error) => Err(Box::new(ExperimentFailure {
@@ -312,4 +400,124 @@ impl ExperimentResult {
 
 fn aggregate<E>(cfg: &ExperimentConfig<E>, runs: Vec<RunResult>) -> ExperimentResult {
     ExperimentResult::from_runs(cfg.arms.iter().map(|a| a.label.clone()).collect(), runs)
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Mutex;
+
+    use super::*;
+    use crate::strategy::PgpeConfig;
+    use crate::testing::Quadratic;
+
+    fn config() -> ExperimentConfig<Quadratic> {
+        ExperimentConfig {
+            name: "resume".into(),
+            runs: 3,
+            seed: 5,
+            episodes: 60,
+            record_every: 20,
+            window: 10,
+            init: ParamInit::Normal,
+            env: Quadratic::new(vec![0.5, -1.0]),
+            policy: PolicySpec::default(),
+            arms: vec![
+                Arm {
+                    label: "SyS".into(),
+                    strategy: StrategyConfig::default(),
+                },
+                Arm {
+                    label: "no SyS".into(),
+                    strategy: StrategyConfig::Pgpe(PgpeConfig {
+                        symmetric: false,
+                        samples: 1,
+                        ..PgpeConfig::default()
+                    }),
+                },
+            ],
+        }
+    }
+
+    #[test]
+    fn resuming_plays_only_the_missing_runs_and_gives_the_full_result() {
+        let cfg = config();
+        let full = run_experiment(&cfg, &|_| {}).unwrap();
+        // runs (0, 1), (1, 0) and (1, 2) finished, handed over out of order
+        let finished: Vec<RunResult> = [4, 1, 5].iter().map(|&j| full.runs[j].clone()).collect();
+        let played = Mutex::new(Vec::new());
+        let totals = Mutex::new(Vec::new());
+        let resumed = resume_experiment(
+            &cfg,
+            finished,
+            &|r| {
+                played.lock().unwrap().push((r.arm, r.history.run));
+                Ok(())
+            },
+            &|p| totals.lock().unwrap().push((p.done, p.total)),
+        )
+        .unwrap();
+        assert_eq!(resumed, full);
+        let mut played = played.into_inner().unwrap();
+        played.sort();
+        assert_eq!(played, [(0, 0), (0, 2), (1, 0)]);
+        let mut totals = totals.into_inner().unwrap();
+        totals.sort();
+        assert_eq!(totals, [(1, 3), (2, 3), (3, 3)]);
+        // everything finished: nothing to play
+        let all = resume_experiment(&cfg, full.runs.clone(), &|_| panic!("played"), &|_| {});
+        assert_eq!(all.unwrap(), full);
+    }
+
+    #[test]
+    fn finished_runs_of_another_experiment_are_refused() {
+        let cfg = config();
+        let full = run_experiment(&cfg, &|_| {}).unwrap();
+        let field_of = |finished: Vec<RunResult>| match resume_experiment(
+            &cfg,
+            finished,
+            &|_| panic!("played"),
+            &|_| {},
+        ) {
+            Err(f) => match f.error {
+                Error::InvalidConfig { field, reason } => format!("{field}: {reason}"),
+                e => panic!("{e}"),
+            },
+            Ok(_) => panic!("accepted"),
+        };
+        let mut r = full.runs[0].clone();
+        r.arm = 2;
+        assert!(field_of(vec![r]).starts_with("finished[0]: arm 2 out of range"));
+        let mut r = full.runs[0].clone();
+        r.history.run = 3;
+        assert!(field_of(vec![full.runs[1].clone(), r]).starts_with("finished[1]: run 3"));
+        let mut r = full.runs[0].clone();
+        r.history.seed += 1;
+        assert!(field_of(vec![r]).contains("seed"));
+        let mut r = full.runs[0].clone();
+        r.history.grid.pop();
+        assert!(field_of(vec![r]).contains("grid"));
+        let twice = vec![full.runs[2].clone(), full.runs[2].clone()];
+        assert!(field_of(twice).contains("given twice"));
+    }
+
+    #[test]
+    fn a_failing_callback_fails_the_experiment_but_keeps_every_run() {
+        let cfg = config();
+        let full = run_experiment(&cfg, &|_| {}).unwrap();
+        let failure = resume_experiment(
+            &cfg,
+            vec![full.runs[0].clone()],
+            &|r| match (r.arm, r.history.run) {
+                (0, 2) | (1, 1) => Err(Error::io(
+                    format!("a{}-r{}", r.arm, r.history.run),
+                    std::io::ErrorKind::Other.into(),
+                )),
+                _ => Ok(()),
+            },
+            &|_| {},
+        )
+        .unwrap_err();
+        assert!(matches!(&failure.error, Error::Io { path, .. } if path.ends_with("a0-r2")));
+        assert_eq!(failure.partial, full);
+    }
 }

@@ -13,11 +13,16 @@
 //! for bit), so [`read_curves`] recovers exactly the curves that were written; `pgpe plot
 //! DIR` uses it to redraw the figures. Non-finite numbers appear as `NaN`/`inf` in CSV and
 //! as `null` in JSON. Existing files other than these five are never touched.
+//!
+//! [`RunStore`] keeps each finished run in `runs/` of the same folder as it finishes
+//! (`runs/experiment.json`, `runs/a{arm}-r{run}.json`), so that an interrupted
+//! experiment can be resumed.
 
 mod csv;
 mod json;
 #[cfg(feature = "plot")]
 mod plot;
+mod store;
 
 use std::path::Path;
 
@@ -30,6 +35,7 @@ pub use csv::{read_curves, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
+pub use store::{EXPERIMENT_JSON, RUNS_DIR, RunStore};
 
 /// File name of the aggregated curves.
 pub const CURVES_CSV: &str = "curves.csv";

@@ -1,0 +1,508 @@
+//! `DIR/runs/`: the finished runs of an experiment, one file each, written the moment a
+//! run finishes, so that an interrupted experiment can be finished later
+//! ([`crate::experiment::resume_experiment`], `pgpe run … --resume`).
+//!
+//! | file | contents |
+//! |---|---|
+//! | `experiment.json` | the resolved config the runs belong to (as `summary.json`'s `config`) |
+//! | `a{arm}-r{run}.json` | one finished run: `{"label", "arm", "run", "history"}`, `history` a [`RunHistory`] |
+//!
+//! `arm` is the arm's index in the config (`label` its label), `run` the run index, both
+//! from 0. Every file is written to a hidden temporary file beside it (`.NAME.tmp`),
+//! flushed and renamed into place, so a kill mid-write leaves the old file or none,
+//! never half of one. Histories read back bit for bit (serde_json with
+//! `float_roundtrip`; non-finite values as `"NaN"`, `"inf"`, `"-inf"`).
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use serde::de::{Deserializer, MapAccess, Visitor};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::experiment::{ExperimentConfig, RunResult};
+use crate::train::RunHistory;
+use crate::{Error, Result};
+
+/// The store's folder inside an output folder.
+pub const RUNS_DIR: &str = "runs";
+/// File name of the config the stored runs belong to.
+pub const EXPERIMENT_JSON: &str = "experiment.json";
+
+/// One `a{arm}-r{run}.json`.
+#[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunFile {
+    label: String,
+    arm: usize,
+    run: usize,
+    history: RunHistory,
+}
+
+/// The finished runs of one experiment in `OUT/runs/`: [`RunStore::create`] starts it,
+/// [`RunStore::save`] adds a run, [`RunStore::open`] reads it back to resume.
+#[derive(Clone, Debug)]
+pub struct RunStore {
+    dir: PathBuf,
+    labels: Vec<String>,
+}
+
+impl RunStore {
+    /// Starts the store of a new experiment `cfg` in `out/runs/`: creates the folder,
+    /// removes the files an earlier experiment stored there (the store's own files
+    /// only; anything else is left alone) and writes `experiment.json`.
+    ///
+    /// Errors: [`Error::Io`] naming the folder or file.
+    pub fn create<E: Serialize>(out: &Path, cfg: &ExperimentConfig<E>) -> Result<Self> {
+        let dir = out.join(RUNS_DIR);
+        std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
+            let path = entry.map_err(|e| Error::io(&dir, e))?.path();
+            let ours = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(is_store_file);
+            if ours && path.is_file() {
+                std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+            }
+        }
+        let path = dir.join(EXPERIMENT_JSON);
+        let text = serde_json::to_string_pretty(cfg).map_err(|e| Error::io(&path, e.into()))?;
+        write_atomic(&path, &(text + "\n"))?;
+        Ok(RunStore {
+            dir,
+            labels: labels(cfg),
+        })
+    }
+
+    /// Opens the store in `out/runs/` of an interrupted experiment `cfg`, with the runs
+    /// it holds in (arm, run) order. Its `experiment.json` must describe `cfg` exactly.
+    ///
+    /// Errors: [`Error::Io`] naming `out/runs` when it is missing or a file that cannot be
+    /// read; [`Error::ConfigMismatch`] naming the first field (in config order) in which
+    /// `experiment.json` differs from `cfg`; [`Error::Parse`] naming a damaged file or a
+    /// run file that does not hold the run its name says.
+    pub fn open<E: Serialize>(
+        out: &Path,
+        cfg: &ExperimentConfig<E>,
+    ) -> Result<(Self, Vec<RunResult>)> {
+        let dir = out.join(RUNS_DIR);
+        if !dir.is_dir() {
+            let e = std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "no such folder (no finished runs to resume)",
+            );
+            return Err(Error::io(&dir, e));
+        }
+        let path = dir.join(EXPERIMENT_JSON);
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let stored: Ordered = serde_json::from_str(&text).map_err(|e| Error::Parse {
+            path: path.clone(),
+            message: e.to_string(),
+        })?;
+        let requested = serde_json::to_string(cfg)
+            .and_then(|t| serde_json::from_str::<Ordered>(&t))
+            .map_err(|e| Error::Parse {
+                path: path.clone(),
+                message: format!("the requested config does not serialise: {e}"),
+            })?;
+        if let Some((field, a, b)) = first_difference(&stored.0, &requested.0) {
+            return Err(Error::ConfigMismatch {
+                path,
+                field,
+                stored: describe(a),
+                requested: describe(b),
+            });
+        }
+        let store = RunStore {
+            dir,
+            labels: labels(cfg),
+        };
+        let mut runs = Vec::new();
+        for arm in 0..cfg.arms.len() {
+            for run in 0..cfg.runs {
+                let path = store.run_path(arm, run);
+                let text = match std::fs::read_to_string(&path) {
+                    Ok(text) => text,
+                    Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
+                    Err(e) => return Err(Error::io(&path, e)),
+                };
+                let bad = |message: String| Error::Parse {
+                    path: path.clone(),
+                    message,
+                };
+                let file: RunFile = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+                let label = &store.labels[arm];
+                if (file.arm, file.run, file.history.run) != (arm, run, run) || &file.label != label
+                {
+                    return Err(bad(format!(
+                        "holds run {} of arm {} ({:?}), expected run {run} of arm {arm} ({label:?})",
+                        file.history.run, file.arm, file.label
+                    )));
+                }
+                let r = RunResult {
+                    arm,
+                    history: file.history,
+                };
+                if let Some(why) = cfg.run_mismatch(&r) {
+                    return Err(bad(why));
+                }
+                runs.push(r);
+            }
+        }
+        Ok((store, runs))
+    }
+
+    /// The store's folder (`OUT/runs`).
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The file of run `run` of arm `arm`: `a{arm}-r{run}.json`.
+    pub fn run_path(&self, arm: usize, run: usize) -> PathBuf {
+        self.dir.join(format!("a{arm}-r{run}.json"))
+    }
+
+    /// Writes one finished run to its file (atomically, replacing an older one).
+    ///
+    /// Errors: [`Error::Io`] naming the file; [`Error::InvalidConfig`] for an arm the
+    /// experiment does not have.
+    pub fn save(&self, r: &RunResult) -> Result<()> {
+        let label = self.labels.get(r.arm).ok_or_else(|| {
+            Error::invalid("arm", format!("{} out of range (no such arm)", r.arm))
+        })?;
+        let path = self.run_path(r.arm, r.history.run);
+        let file = RunFile {
+            label: label.clone(),
+            arm: r.arm,
+            run: r.history.run,
+            history: r.history.clone(),
+        };
+        let text = serde_json::to_string_pretty(&file).map_err(|e| Error::io(&path, e.into()))?;
+        write_atomic(&path, &(text + "\n"))
+    }
+}
+
+fn labels<E>(cfg: &ExperimentConfig<E>) -> Vec<String> {
+    cfg.arms.iter().map(|a| a.label.clone()).collect()
+}
+
+/// Whether `name` is a file the store writes: `experiment.json`, `a{arm}-r{run}.json`, or
+/// the temporary `.NAME.tmp` of one of them.
+fn is_store_file(name: &str) -> bool {
+    let name = name
+        .strip_prefix('.')
+        .and_then(|n| n.strip_suffix(".tmp"))
+        .unwrap_or(name);
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    name == EXPERIMENT_JSON
+        || name
+            .strip_prefix('a')
+            .and_then(|n| n.strip_suffix(".json"))
+            .and_then(|n| n.split_once("-r"))
+            .is_some_and(|(arm, run)| digits(arm) && digits(run))
+}
+
+/// Writes `text` to `.NAME.tmp` beside `path`, flushes it to disk and renames it to
+/// `path`. Errors are [`Error::Io`] naming `path`.
+fn write_atomic(path: &Path, text: &str) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    let write = || -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    };
+    write().map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        Error::io(path, e)
+    })
+}
+
+/// A JSON object's entries in file order (serde_json's `Value` sorts them).
+struct Ordered(Vec<(String, Value)>);
+
+impl<'de> Deserialize<'de> for Ordered {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = Ordered;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON object (an experiment config)")
+            }
+            fn visit_map<A: MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<Ordered, A::Error> {
+                let mut entries = Vec::new();
+                while let Some(entry) = map.next_entry()? {
+                    entries.push(entry);
+                }
+                Ok(Ordered(entries))
+            }
+        }
+        d.deserialize_map(V)
+    }
+}
+
+/// The first field, in `requested`'s order, whose value differs between `stored` and
+/// `requested` (a field only in `stored` counts too), as a path into it
+/// (`arms[1].strategy.samples`) with the two values there.
+fn first_difference<'a>(
+    stored: &'a [(String, Value)],
+    requested: &'a [(String, Value)],
+) -> Option<(String, Option<&'a Value>, Option<&'a Value>)> {
+    let get = |entries: &'a [(String, Value)], key: &str| {
+        entries.iter().find(|(k, _)| k == key).map(|(_, v)| v)
+    };
+    requested
+        .iter()
+        .map(|(k, v)| (k, get(stored, k), Some(v)))
+        .chain(
+            stored
+                .iter()
+                .filter(|(k, _)| get(requested, k).is_none())
+                .map(|(k, v)| (k, Some(v), None)),
+        )
+        .find_map(|(k, a, b)| difference_in(k.clone(), a, b))
+}
+
+/// Where `a` and `b` first differ below `path` (`None`: they are equal).
+fn difference_in<'a>(
+    path: String,
+    a: Option<&'a Value>,
+    b: Option<&'a Value>,
+) -> Option<(String, Option<&'a Value>, Option<&'a Value>)> {
+    if a == b {
+        return None;
+    }
+    match (a, b) {
+        (Some(Value::Object(x)), Some(Value::Object(y))) => y
+            .keys()
+            .chain(x.keys().filter(|k| !y.contains_key(*k)))
+            .find_map(|k| difference_in(format!("{path}.{k}"), x.get(k), y.get(k))),
+        (Some(Value::Array(x)), Some(Value::Array(y))) if x.len() == y.len() => x
+            .iter()
+            .zip(y)
+            .enumerate()
+            .find_map(|(i, (u, v))| difference_in(format!("{path}[{i}]"), Some(u), Some(v))),
+        _ => Some((path, a, b)),
+    }
+}
+
+/// A value for a one-line message: compact JSON, cut after 60 characters; `absent`.
+fn describe(v: Option<&Value>) -> String {
+    const MAX: usize = 60;
+    let Some(v) = v else {
+        return "absent".to_string();
+    };
+    let text = v.to_string();
+    if text.chars().count() <= MAX {
+        text
+    } else {
+        text.chars().take(MAX - 1).chain(['…']).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::output::tests::sample;
+
+    fn with_nonfinite(mut r: RunResult) -> RunResult {
+        r.history.final_center = vec![f64::NAN, f64::INFINITY, -0.0, 0.1 + 0.2];
+        r
+    }
+
+    #[test]
+    fn runs_read_back_bit_for_bit_in_arm_run_order() {
+        let (cfg, result) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        let store = RunStore::create(tmp.path(), &cfg).unwrap();
+        assert_eq!(store.dir(), tmp.path().join("runs"));
+        let runs: Vec<RunResult> = result.runs.iter().cloned().map(with_nonfinite).collect();
+        for r in runs.iter().rev() {
+            store.save(r).unwrap();
+        }
+        let (_, back) = RunStore::open(tmp.path(), &cfg).unwrap();
+        assert_eq!(back.len(), runs.len());
+        for (a, b) in back.iter().zip(&runs) {
+            assert_eq!((a.arm, a.history.run), (b.arm, b.history.run));
+            let bits = |h: &RunHistory| -> Vec<u64> {
+                h.values
+                    .iter()
+                    .chain(&h.final_center)
+                    .chain([&h.best_return])
+                    .map(|x| x.to_bits())
+                    .collect()
+            };
+            assert_eq!(bits(&a.history), bits(&b.history));
+            assert_eq!(a.history.grid, b.history.grid);
+        }
+        let text = std::fs::read_to_string(store.run_path(1, 0)).unwrap();
+        let v: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["label"], "b, \"quoted\"");
+        assert_eq!((v["arm"].as_u64(), v["run"].as_u64()), (Some(1), Some(0)));
+        assert_eq!(v["history"]["final_center"][0], "NaN");
+        // no temporary files are left behind
+        let names: Vec<String> = std::fs::read_dir(store.dir())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+    }
+
+    #[test]
+    fn create_clears_old_runs_but_nothing_else() {
+        let (cfg, result) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        let store = RunStore::create(tmp.path(), &cfg).unwrap();
+        store.save(&result.runs[0]).unwrap();
+        std::fs::write(store.dir().join(".a9-r9.json.tmp"), "{").unwrap();
+        std::fs::write(store.dir().join("notes.txt"), "keep").unwrap();
+        let store = RunStore::create(tmp.path(), &cfg).unwrap();
+        let mut names: Vec<String> = std::fs::read_dir(store.dir())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["experiment.json", "notes.txt"]);
+        assert!(RunStore::open(tmp.path(), &cfg).unwrap().1.is_empty());
+    }
+
+    #[test]
+    fn store_file_names() {
+        for name in [
+            "experiment.json",
+            "a0-r0.json",
+            "a12-r305.json",
+            ".a1-r2.json.tmp",
+        ] {
+            assert!(is_store_file(name), "{name}");
+        }
+        for name in [
+            "notes.txt",
+            "a-r1.json",
+            "a1-r.json",
+            "ax-r1.json",
+            "a1-r2.json.bak",
+            ".tmp",
+        ] {
+            assert!(!is_store_file(name), "{name}");
+        }
+    }
+
+    #[test]
+    fn open_names_the_first_differing_field() {
+        let (cfg, _) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        RunStore::create(tmp.path(), &cfg).unwrap();
+        let mut other = cfg.clone();
+        other.episodes = 40;
+        other.window = 9;
+        let e = RunStore::open(tmp.path(), &other).unwrap_err();
+        let text = e.to_string();
+        assert!(
+            text.ends_with(
+                "experiment.json was written for a different experiment (episodes: was 30, now 40)"
+            ),
+            "{text}"
+        );
+        let mut other = cfg.clone();
+        other.arms[1].strategy =
+            crate::strategy::StrategyConfig::Pgpe(crate::strategy::PgpeConfig {
+                samples: 4,
+                ..Default::default()
+            });
+        match RunStore::open(tmp.path(), &other).unwrap_err() {
+            Error::ConfigMismatch {
+                field,
+                stored,
+                requested,
+                ..
+            } => assert_eq!(
+                (field.as_str(), stored.as_str(), requested.as_str()),
+                ("arms[1].strategy.samples", "2", "4")
+            ),
+            e => panic!("{e}"),
+        }
+        let mut other = cfg.clone();
+        other.arms.pop();
+        match RunStore::open(tmp.path(), &other).unwrap_err() {
+            Error::ConfigMismatch { field, .. } => assert_eq!(field, "arms"),
+            e => panic!("{e}"),
+        }
+        // a field only in the file
+        let path = tmp.path().join("runs").join(EXPERIMENT_JSON);
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, text.replacen('{', "{\"extra\": [1, 2],", 1)).unwrap();
+        match RunStore::open(tmp.path(), &cfg).unwrap_err() {
+            Error::ConfigMismatch {
+                field,
+                stored,
+                requested,
+                ..
+            } => assert_eq!(
+                (field.as_str(), stored.as_str(), requested.as_str()),
+                ("extra", "[1,2]", "absent")
+            ),
+            e => panic!("{e}"),
+        }
+    }
+
+    #[test]
+    fn long_values_are_cut() {
+        let long = Value::String("x".repeat(100));
+        let d = describe(Some(&long));
+        assert_eq!(d.chars().count(), 60);
+        assert!(d.ends_with('…'));
+        assert_eq!(describe(Some(&Value::from(2.5))), "2.5");
+    }
+
+    #[test]
+    fn missing_folder_damaged_and_foreign_files_are_named() {
+        let (cfg, result) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        let e = RunStore::open(tmp.path(), &cfg).unwrap_err();
+        assert!(
+            matches!(&e, Error::Io { path, .. } if path == &tmp.path().join("runs")),
+            "{e}"
+        );
+
+        let store = RunStore::create(tmp.path(), &cfg).unwrap();
+        store.save(&result.runs[1]).unwrap();
+        let path = store.run_path(0, 1);
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+        let e = RunStore::open(tmp.path(), &cfg).unwrap_err();
+        assert!(
+            matches!(&e, Error::Parse { path: p, .. } if p == &path),
+            "{e}"
+        );
+
+        // a valid run under another run's name
+        std::fs::write(store.run_path(0, 0), &text).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let e = RunStore::open(tmp.path(), &cfg).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("a0-r0.json") && msg.contains("holds run 1 of arm 0"),
+            "{msg}"
+        );
+
+        // the right name but another seed
+        let mut r = result.runs[0].clone();
+        r.history.seed ^= 1;
+        store.save(&r).unwrap();
+        let msg = RunStore::open(tmp.path(), &cfg).unwrap_err().to_string();
+        assert!(msg.contains("a0-r0.json") && msg.contains("seed"), "{msg}");
+
+        std::fs::remove_file(store.dir().join(EXPERIMENT_JSON)).unwrap();
+        let msg = RunStore::open(tmp.path(), &cfg).unwrap_err().to_string();
+        assert!(msg.contains("experiment.json"), "{msg}");
+    }
+}
