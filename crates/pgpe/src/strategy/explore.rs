@@ -19,7 +19,7 @@
 //! ∂ log π/∂σ_j = ((a_j − μ_j)² − σ_j²)/σ_j³
 //! ```
 //!
-//! σ is kept ≥ [`MIN_SIGMA`]. The evaluators report the score with respect to (w, σ); [`ActionSearch`] applies the
+//! σ is kept ≥ [`MIN_SIGMA`]. The evaluators report the score with respect to (w, σ); `ActionSearch` applies the
 //! chain rule ∂/∂s_j = expln′(s_j)·∂/∂σ_j before the strategies use it. The parameter
 //! vector the strategies move is θ = [w, s].
 //!
