@@ -26,13 +26,7 @@ fn smoke_experiment_writes_every_output() {
     let out = tmp.path().join("smoke");
     let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    for f in [
-        "curves.csv",
-        "runs.csv",
-        "summary.json",
-        "curves.svg",
-        "curves.png",
-    ] {
+    for f in EXPERIMENT_FILES {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let curves = std::fs::read_to_string(out.join("curves.csv")).unwrap();

@@ -51,14 +51,7 @@ fn curriculum_writes_every_output() {
     let stdout = run(&file, &out, &[]);
     assert!(stdout.contains("| PGPE (SyS) | 2 |"), "{stdout}");
     for p in ["phase1", "phase2"] {
-        for f in [
-            "curves.csv",
-            "runs.csv",
-            "summary.json",
-            "curves.svg",
-            "curves.png",
-            "best_pgpe-sys.json",
-        ] {
+        for f in EXPERIMENT_FILES.into_iter().chain(["best_pgpe-sys.json"]) {
             assert!(out.join(p).join(f).is_file(), "{p}/{f} missing");
         }
         let summary = json(&out.join(p).join("summary.json"));

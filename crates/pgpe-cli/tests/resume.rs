@@ -78,16 +78,11 @@ fn a_resumed_run_writes_the_bytes_of_an_uninterrupted_one() {
     ok(&run_smoke(&a, &[]));
     let mut names: Vec<String> = tree(&a).keys().map(|p| p.display().to_string()).collect();
     names.sort();
-    for f in [
-        "curves.csv",
-        "runs.csv",
-        "summary.json",
-        "curves.svg",
-        "curves.png",
+    for f in EXPERIMENT_FILES.into_iter().chain([
         "runs/experiment.json",
         "runs/a0-r0.json",
         "runs/a1-r2.json",
-    ] {
+    ]) {
         assert!(names.iter().any(|n| n == f), "{f} missing in {names:?}");
     }
     assert!(names.iter().any(|n| n.starts_with("best_")), "{names:?}");

@@ -179,7 +179,7 @@ impl CurriculumResult {
     pub fn new(cfg: &ExperimentConfig<EnvConfig>, curriculum: &CurriculumConfig) -> Self {
         CurriculumResult {
             name: cfg.name.clone(),
-            labels: cfg.arms.iter().map(|a| a.label.clone()).collect(),
+            labels: cfg.labels(),
             runs: cfg.runs,
             episodes: cfg.episodes,
             curriculum: curriculum.clone(),
@@ -600,10 +600,7 @@ impl Curriculum {
         }
         let result = PhaseResult {
             phase,
-            result: ExperimentResult::from_runs(
-                c.arms.iter().map(|a| a.label.clone()).collect(),
-                runs,
-            ),
+            result: ExperimentResult::from_runs(c.labels(), runs),
             config: c,
             success,
             held,

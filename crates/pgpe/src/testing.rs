@@ -8,9 +8,12 @@
 //!   action-noise rollouts of REINFORCE and eNAC).
 //! * [`NanAfter`]: a one-step task whose reward turns NaN after a given number of
 //!   episodes, to test how runs stop on non-finite returns.
+//! * [`sys_and_no_sys`]: the two arms of most experiment tests.
 
 use crate::env::{BoxSpace, Env, MakeEnv, Transition};
+use crate::experiment::Arm;
 use crate::rng::{Rng, rng_from_seed, standard_normal};
+use crate::strategy::{PgpeConfig, StrategyConfig};
 
 /// One step, observation `[1.0]`, return −‖action − target‖².
 #[derive(Clone, Debug, PartialEq)]
@@ -192,4 +195,22 @@ impl MakeEnv for LinearSystem {
     fn label(&self) -> String {
         format!("linear_system({})", self.x.len())
     }
+}
+
+/// Two experiment arms: `"SyS"` (PGPE's defaults) and `"no SyS"` (one unmirrored sample).
+pub fn sys_and_no_sys() -> Vec<Arm> {
+    vec![
+        Arm {
+            label: "SyS".into(),
+            strategy: StrategyConfig::default(),
+        },
+        Arm {
+            label: "no SyS".into(),
+            strategy: StrategyConfig::Pgpe(PgpeConfig {
+                symmetric: false,
+                samples: 1,
+                ..PgpeConfig::default()
+            }),
+        },
+    ]
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use pgpe::experiment::{ExperimentConfig, ExperimentResult, run_experiment};
 use pgpe::prelude::*;
 use pgpe::rng::rng_from_seed;
-use pgpe::testing::{NanAfter, Quadratic};
+use pgpe::testing::{NanAfter, Quadratic, sys_and_no_sys};
 
 fn config() -> ExperimentConfig<Quadratic> {
     ExperimentConfig {
@@ -18,20 +18,7 @@ fn config() -> ExperimentConfig<Quadratic> {
         init: ParamInit::Normal,
         env: Quadratic::new(vec![0.5, -0.5, 2.0]),
         policy: PolicySpec::default(),
-        arms: vec![
-            Arm {
-                label: "SyS".into(),
-                strategy: StrategyConfig::default(),
-            },
-            Arm {
-                label: "no SyS".into(),
-                strategy: StrategyConfig::Pgpe(PgpeConfig {
-                    symmetric: false,
-                    samples: 1,
-                    ..PgpeConfig::default()
-                }),
-            },
-        ],
+        arms: sys_and_no_sys(),
     }
 }
 

@@ -45,3 +45,12 @@ pub fn assert_bad(o: &Output, needle: &str) {
 pub fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
+
+/// The files every plain experiment writes into its output folder (README).
+pub const EXPERIMENT_FILES: [&str; 5] = [
+    "curves.csv",
+    "runs.csv",
+    "summary.json",
+    "curves.svg",
+    "curves.png",
+];

@@ -402,9 +402,13 @@ impl Grasp {
 
     /// Whether both fingers touch the object.
     pub fn holding(&self) -> bool {
-        let (palm, f2, o) = (self.bodies.palm, self.bodies.finger2, self.bodies.object);
-        self.scene.contact_force_with(palm, Some(o)) > 0.0
-            && self.scene.contact_force_with(f2, Some(o)) > 0.0
+        self.touching() == [true, true]
+    }
+
+    /// Whether the fixed and the hinged finger touch the object.
+    pub fn touching(&self) -> [bool; 2] {
+        let o = Some(self.bodies.object);
+        [self.bodies.palm, self.bodies.finger2].map(|f| self.scene.contact_force_with(f, o) > 0.0)
     }
 
     /// Whether the object is held and lifted by at least [`LIFT_SUCCESS`] now (at an
@@ -476,9 +480,7 @@ impl Env for Grasp {
         self.observe(obs);
         let d = self.distance();
         let p = self.scene.position(self.bodies.object);
-        let (palm, f2, o) = (self.bodies.palm, self.bodies.finger2, self.bodies.object);
-        let touching = [palm, f2].map(|f| self.scene.contact_force_with(f, Some(o)) > 0.0);
-        let r = reward(d, touching, self.lift());
+        let r = reward(d, self.touching(), self.lift());
         let terminated = p[1] < TABLE_TOP - 0.5;
         Transition {
             reward: r / f64::from(self.config.max_steps),

@@ -107,6 +107,11 @@ impl<E> ExperimentConfig<E> {
         }
     }
 
+    /// The arms' labels, in config order.
+    pub fn labels(&self) -> Vec<String> {
+        self.arms.iter().map(|a| a.label.clone()).collect()
+    }
+
     /// The seed of run `r`.
     pub fn run_seed(&self, run: usize) -> u64 {
         derive_seed(self.seed, Stream::Run, run as u64)
@@ -261,7 +266,7 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
     let fail = |error| {
         Box::new(ExperimentFailure {
             error,
-            partial: aggregate(cfg, Vec::new()),
+            partial: ExperimentResult::from_runs(cfg.labels(), Vec::new()),
         })
     };
     cfg.validate().map_err(fail)?;
@@ -316,7 +321,7 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
             first_error = error;
         }
     }
-    let result = aggregate(cfg, slots.into_iter().flatten().collect());
+    let result = ExperimentResult::from_runs(cfg.labels(), slots.into_iter().flatten().collect());
     match first_error {
         None => Ok(result),
         Some(error) => Err(Box::new(ExperimentFailure {
@@ -398,16 +403,11 @@ impl ExperimentResult {
     }
 }
 
-fn aggregate<E>(cfg: &ExperimentConfig<E>, runs: Vec<RunResult>) -> ExperimentResult {
-    ExperimentResult::from_runs(cfg.arms.iter().map(|a| a.label.clone()).collect(), runs)
-}
-
 #[cfg(test)]
 mod tests {
     use std::sync::Mutex;
 
     use super::*;
-    use crate::strategy::PgpeConfig;
     use crate::testing::Quadratic;
 
     fn config() -> ExperimentConfig<Quadratic> {
@@ -421,20 +421,7 @@ mod tests {
             init: ParamInit::Normal,
             env: Quadratic::new(vec![0.5, -1.0]),
             policy: PolicySpec::default(),
-            arms: vec![
-                Arm {
-                    label: "SyS".into(),
-                    strategy: StrategyConfig::default(),
-                },
-                Arm {
-                    label: "no SyS".into(),
-                    strategy: StrategyConfig::Pgpe(PgpeConfig {
-                        symmetric: false,
-                        samples: 1,
-                        ..PgpeConfig::default()
-                    }),
-                },
-            ],
+            arms: crate::testing::sys_and_no_sys(),
         }
     }
 

@@ -71,7 +71,7 @@ impl RunStore {
         write_atomic(&path, &(text + "\n"))?;
         Ok(RunStore {
             dir,
-            labels: labels(cfg),
+            labels: cfg.labels(),
         })
     }
 
@@ -116,7 +116,7 @@ impl RunStore {
         }
         let store = RunStore {
             dir,
-            labels: labels(cfg),
+            labels: cfg.labels(),
         };
         let mut runs = Vec::new();
         for arm in 0..cfg.arms.len() {
@@ -181,10 +181,6 @@ impl RunStore {
         let text = serde_json::to_string_pretty(&file).map_err(|e| Error::io(&path, e.into()))?;
         write_atomic(&path, &(text + "\n"))
     }
-}
-
-fn labels<E>(cfg: &ExperimentConfig<E>) -> Vec<String> {
-    cfg.arms.iter().map(|a| a.label.clone()).collect()
 }
 
 /// Whether `name` is a file the store writes: `experiment.json`, `a{arm}-r{run}.json`, or
