@@ -127,6 +127,31 @@ pub struct PhaseResult {
 }
 
 impl PhaseResult {
+    /// The run whose end-of-phase controller grasps best: the highest success rate, then
+    /// the highest held rate, then the highest final mean return (the last of equals);
+    /// `None` when no run has a finite final mean. Ranking by return alone would pick a
+    /// controller that pushes the object about over one that lifts it.
+    pub fn best_run(&self) -> Option<&RunResult> {
+        let mut seen = vec![0usize; self.success.len()];
+        let mut best: Option<([f64; 3], &RunResult)> = None;
+        for r in &self.result.runs {
+            let Some(k) = seen.get_mut(r.arm) else {
+                continue;
+            };
+            let rate = |rates: &[Vec<f64>]| rates[r.arm].get(*k).copied().unwrap_or(0.0);
+            let key = [
+                rate(&self.success),
+                rate(&self.held),
+                r.history.final_value(),
+            ];
+            *k += 1;
+            if key[2].is_finite() && best.is_none_or(|(b, _)| key >= b) {
+                best = Some((key, r));
+            }
+        }
+        best.map(|(_, r)| r)
+    }
+
     /// Mean success rate of arm `arm` over its runs (NaN without runs).
     pub fn success_mean(&self, arm: usize) -> f64 {
         mean_of(self.success.get(arm))
@@ -825,6 +850,22 @@ mod tests {
             serde_json::from_str(&std::fs::read_to_string(dir.path().join(SUCCESS_JSON)).unwrap())
                 .unwrap();
         assert_eq!(back.arms, s.arms);
+        // best_run ranks success, then held, then return
+        let mut phase = result.phases[0].clone();
+        let by_return = |p: &PhaseResult| {
+            let f = |i: usize| p.result.runs[i].history.final_value();
+            usize::from(f(1) >= f(0))
+        };
+        let run_of = |p: &PhaseResult| p.best_run().map(|r| r.history.run);
+        phase.success = vec![vec![0.0, 0.0]];
+        phase.held = vec![vec![0.0, 0.0]];
+        assert_eq!(run_of(&phase), Some(by_return(&phase)));
+        let other = 1 - by_return(&phase);
+        phase.held[0][other] = 0.5;
+        assert_eq!(run_of(&phase), Some(other));
+        phase.held[0][1 - other] = 1.0;
+        phase.success[0][other] = 0.25;
+        assert_eq!(run_of(&phase), Some(other));
         // a partial result says so
         let mut partial = result.clone();
         partial.phases.pop();

@@ -6,7 +6,8 @@
 //! between its end centres, every box by its edges, balls as discs. Biped: robot blue,
 //! feet green while they press on the floor, thrown balls red; the clock and head
 //! height are printed. Grasp: arm blue, table brown, the object red, green while
-//! held; the clock and the object's lift are printed. Frame selection, the strip layout
+//! held; the clock and the object's lift are printed, and an inset in the top right
+//! corner shows the hand and the object close up (as the paper's Figure 10 does). Frame selection, the strip layout
 //! and the replay are those of [`crate::render`].
 
 use std::path::Path;
@@ -45,10 +46,12 @@ impl Ink {
     }
 }
 
-/// One state of an episode: solids as (ink, part, centre, quaternion) and a caption.
+/// One state of an episode: solids as (ink, part, centre, quaternion), a caption and the
+/// point a close-up inset is centred on (grasp: the object), if any.
 struct Frame {
     solids: Vec<(Ink, Part, [f64; 3], [f64; 4])>,
     caption: String,
+    focus: Option<[f64; 3]>,
 }
 
 fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
@@ -110,6 +113,7 @@ fn record(
                         e.head_height(),
                         e.throws()
                     ),
+                    focus: None,
                 });
             });
             Ok(("biped", frames, ret, steps))
@@ -131,6 +135,7 @@ fn record(
                         })
                     }),
                     caption: format!("t = {t:.2} s   lift {:+.2}", e.lift()),
+                    focus: Some(s.position(object)),
                 });
             });
             Ok(("grasp", frames, ret, steps))
@@ -223,14 +228,24 @@ impl View {
         }
     }
 
-    fn screen(&self, p: [f64; 3]) -> (i32, i32) {
+    /// The close-up of the grasp inset: [`INSET`] pixels, centred on `focus`.
+    fn closeup(focus: [f64; 3]) -> Self {
+        View {
+            centre: focus,
+            scale: 50.0,
+            ..View::grasp()
+        }
+    }
+
+    /// Where the world point `p` lands in a picture of `size` pixels.
+    fn screen(&self, p: [f64; 3], size: (u32, u32)) -> (i32, i32) {
         let d = [
             p[0] - self.centre[0],
             p[1] - self.centre[1],
             p[2] - self.centre[2],
         ];
-        let x = f64::from(SIZE.0) / 2.0 + self.scale * (d[0] + self.depth[0] * d[2]);
-        let y = f64::from(SIZE.1) / 2.0 - self.scale * (d[1] - self.depth[1] * d[2]);
+        let x = f64::from(size.0) / 2.0 + self.scale * (d[0] + self.depth[0] * d[2]);
+        let y = f64::from(size.1) / 2.0 - self.scale * (d[1] - self.depth[1] * d[2]);
         (x.round() as i32, y.round() as i32)
     }
 }
@@ -238,12 +253,90 @@ impl View {
 type DrawResult =
     Result<(), DrawingAreaErrorKind<<BitMapBackend<'static> as DrawingBackend>::ErrorType>>;
 
+/// Side of the square close-up inset in the grasp pictures' top right corner, in pixels.
+const INSET: u32 = 170;
+
 fn draw(area: &DrawingArea<BitMapBackend<'_>, Shift>, view: &View, frame: &Frame) -> DrawResult {
+    draw_solids(area, view, frame)?;
+    if let Some(focus) = frame.focus {
+        let (w, _) = area.dim_in_pixel();
+        let inset = area.clone().shrink((w - INSET - 4, 4), (INSET, INSET));
+        draw_solids(&inset, &View::closeup(focus), frame)?;
+        inset.draw(&Rectangle::new(
+            [(0, 0), (INSET as i32 - 1, INSET as i32 - 1)],
+            BLACK.stroke_width(1),
+        ))?;
+    }
+    area.draw(&Text::new(
+        frame.caption.clone(),
+        (8, 6),
+        (FONT, 15).into_font().color(&BLACK),
+    ))?;
+    Ok(())
+}
+
+/// Draws the line from `a` to `b`, `width` pixels wide, clipped so that the stroke stays
+/// inside `area` (plotters does not clip wide strokes to a sub-area, which the close-up
+/// inset needs).
+fn segment(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    a: (i32, i32),
+    b: (i32, i32),
+    colour: RGBColor,
+    width: u32,
+) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    let m = f64::from(width) / 2.0;
+    let point = |p: (i32, i32)| [f64::from(p.0), f64::from(p.1)];
+    let Some((p, q)) = clip(
+        point(a),
+        point(b),
+        [m, m],
+        [f64::from(w) - m, f64::from(h) - m],
+    ) else {
+        return Ok(());
+    };
+    let pixel = |p: [f64; 2]| (p[0].round() as i32, p[1].round() as i32);
+    area.draw(&PathElement::new(
+        vec![pixel(p), pixel(q)],
+        colour.stroke_width(width),
+    ))
+}
+
+/// The part of the segment from `p` to `q` inside the box [`lo`, `hi`], if any
+/// (Liang–Barsky: each side is a bound den·t ≤ num on p + t·(q − p), t ∈ [0, 1]).
+fn clip(p: [f64; 2], q: [f64; 2], lo: [f64; 2], hi: [f64; 2]) -> Option<([f64; 2], [f64; 2])> {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for k in 0..2 {
+        let d = q[k] - p[k];
+        for (num, den) in [(p[k] - lo[k], -d), (hi[k] - p[k], d)] {
+            if den == 0.0 {
+                if num < 0.0 {
+                    return None;
+                }
+            } else if den < 0.0 {
+                t0 = t0.max(num / den);
+            } else {
+                t1 = t1.min(num / den);
+            }
+        }
+    }
+    let at = |t: f64| [p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])];
+    (t0 <= t1).then(|| (at(t0), at(t1)))
+}
+
+/// Fills `area` white and draws the floor and the solids of `frame` as `view` sees them.
+fn draw_solids(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    view: &View,
+    frame: &Frame,
+) -> DrawResult {
     area.fill(&WHITE)?;
+    let size = area.dim_in_pixel();
     if let Some(y) = view.floor {
-        let (_, top) = view.screen([0.0, y, -12.0]);
+        let (_, top) = view.screen([0.0, y, -12.0], size);
         area.draw(&Rectangle::new(
-            [(0, top), (SIZE.0 as i32, SIZE.1 as i32)],
+            [(0, top), (size.0 as i32, size.1 as i32)],
             RGBColor(236, 236, 228).filled(),
         ))?;
     }
@@ -251,7 +344,7 @@ fn draw(area: &DrawingArea<BitMapBackend<'_>, Shift>, view: &View, frame: &Frame
         let colour = ink.colour();
         let at = |v: [f64; 3]| {
             let r = rotate(q, v);
-            view.screen([c[0] + r[0], c[1] + r[1], c[2] + r[2]])
+            view.screen([c[0] + r[0], c[1] + r[1], c[2] + r[2]], size)
         };
         match part.shape {
             Shape::Cuboid(h) => {
@@ -265,25 +358,19 @@ fn draw(area: &DrawingArea<BitMapBackend<'_>, Shift>, view: &View, frame: &Frame
                 for i in 0..8 {
                     for bit in [1, 2, 4] {
                         if i & bit == 0 {
-                            area.draw(&PathElement::new(
-                                vec![corner(i), corner(i | bit)],
-                                colour.stroke_width(2),
-                            ))?;
+                            segment(area, corner(i), corner(i | bit), colour, 2)?;
                         }
                     }
                 }
             }
-            Shape::CapsuleY(h, r) | Shape::CapsuleX(h, r) => {
-                let e = if matches!(part.shape, Shape::CapsuleY(..)) {
-                    [0.0, h, 0.0]
-                } else {
+            Shape::CapsuleY(h, r) | Shape::CapsuleX(h, r) | Shape::CylinderY(h, r) => {
+                let e = if matches!(part.shape, Shape::CapsuleX(..)) {
                     [h, 0.0, 0.0]
+                } else {
+                    [0.0, h, 0.0]
                 };
                 let width = ((2.0 * r * view.scale).round() as u32).max(2);
-                area.draw(&PathElement::new(
-                    vec![at(e), at(e.map(|v| -v))],
-                    colour.stroke_width(width),
-                ))?;
+                segment(area, at(e), at(e.map(|v| -v)), colour, width)?;
             }
             Shape::Ball(r) => {
                 let radius = ((r * view.scale).round() as i32).max(2);
@@ -291,10 +378,38 @@ fn draw(area: &DrawingArea<BitMapBackend<'_>, Shift>, view: &View, frame: &Frame
             }
         }
     }
-    area.draw(&Text::new(
-        frame.caption.clone(),
-        (8, 6),
-        (FONT, 15).into_font().color(&BLACK),
-    ))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::clip;
+
+    #[test]
+    fn segments_are_clipped_to_the_box_by_hand() {
+        let (lo, hi) = ([0.0, 0.0], [10.0, 10.0]);
+        // inside: unchanged
+        assert_eq!(
+            clip([1.0, 2.0], [3.0, 4.0], lo, hi),
+            Some(([1.0, 2.0], [3.0, 4.0]))
+        );
+        // crossing the right side at x = 10, y = 5
+        assert_eq!(
+            clip([5.0, 5.0], [15.0, 5.0], lo, hi),
+            Some(([5.0, 5.0], [10.0, 5.0]))
+        );
+        // through both corners' sides: from (−5, 5) to (5, −5) leaves (0, 0) only
+        assert_eq!(
+            clip([-5.0, 5.0], [5.0, -5.0], lo, hi),
+            Some(([0.0, 0.0], [0.0, 0.0]))
+        );
+        // diagonal across the whole box, ends outside
+        assert_eq!(
+            clip([-2.0, -2.0], [12.0, 12.0], lo, hi),
+            Some(([0.0, 0.0], [10.0, 10.0]))
+        );
+        // outside: parallel to a side, and missing a corner
+        assert_eq!(clip([-1.0, 0.0], [-1.0, 10.0], lo, hi), None);
+        assert_eq!(clip([9.0, 12.0], [12.0, 9.0], lo, hi), None);
+    }
 }

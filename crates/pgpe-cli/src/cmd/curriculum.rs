@@ -4,7 +4,7 @@
 //! | file | contents |
 //! |---|---|
 //! | `phaseP/` | the phase as a plain run writes it: curves.csv, runs.csv, summary.json, plots, `best_<arm>.json` |
-//! | `best_phaseP.json` | the best end-of-phase-P controller over all arms (for `pgpe render`) |
+//! | `best_phaseP.json` | the end-of-phase-P controller with the highest success rate, then held rate, then return, over all arms (for `pgpe render`) |
 //! | `success.md`, `success.json` | per arm and phase: final mean return, success rates |
 //! | `curves.csv`, `curves.svg`, `curves.png` | all phases end to end |
 
@@ -15,7 +15,7 @@ use pgpe::experiment::RunResult;
 use pgpe::output::write_experiment;
 use pgpe_envs::curriculum::{Curriculum, CurriculumResult, PhaseResult, write_curriculum};
 
-use super::run::{best_run, save_best_runs, saved_controller};
+use super::run::{save_best_runs, saved_controller};
 
 /// Writes `out/phaseP/` and `out/best_phaseP.json` of a phase that finished; `before`
 /// holds the phases finished before it.
@@ -26,7 +26,7 @@ fn write_phase(out: &Path, phase: &PhaseResult, before: &CurriculumResult) -> Re
     let episodes =
         |r: &RunResult| before.episodes_played(r.arm, r.history.run, stages) + r.history.episodes;
     save_best_runs(&dir, &phase.config, &phase.result, &episodes)?;
-    if let Some(r) = best_run(&phase.result.runs) {
+    if let Some(r) = phase.best_run() {
         let path = out.join(format!("best_phase{}.json", phase.phase));
         super::render::save(&path, &saved_controller(&phase.config, r, episodes(r)))?;
     }

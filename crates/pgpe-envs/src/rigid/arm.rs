@@ -14,8 +14,9 @@
 //! y = 6 down to y = −2, mass 0.1429 each), the palm (box 1.5 × 0.25 × 0.5 at y = −3)
 //! with a fixed finger at x = −4 and a hinged finger at x = −3 (boxes 0.25 × 1 × 0.5,
 //! 0.75 apart inside). The table top (box 15 × 1 × 8, top at y = 1, x ∈ [−20, −5],
-//! z ∈ [−18, −10]) stands in front. The object is the glass: a capsule of radius 0.2 and
-//! length 1 standing on the table (the file's cylinder; mass 0.07 with its two discs).
+//! z ∈ [−18, −10]) stands in front. The object is the file's glass: a cylinder of radius
+//! 0.2 and height 1 between two flat discs 0.45 × 0.02 × 0.45, mass 0.07, standing on the
+//! table.
 //!
 //! | # | joint | axis | stops = target range (rad) | τ_max |
 //! |---|---|---|---|---|
@@ -33,6 +34,9 @@
 //! learned degrees of freedom). The authors' HEAD code replaced the gripper output by a
 //! reflex; `gripper = "reflex"` restores that ([`Gripper::Reflex`]: close when the grip
 //! point is within `reflex_distance` of the object). One physics step of `dt` per action.
+//! The servos use the authors' rate coefficient D = 0.9·τ_max/100 ([`Servo`]): each joint
+//! approaches its target with a time constant of D seconds, 0.9 s at the shoulder, 0.45 s
+//! at the wrist and 0.09 s at the gripper.
 //!
 //! ## Observation (35, the paper's)
 //!
@@ -90,7 +94,7 @@ use pgpe::rng::{Rng, rng_from_seed, standard_normal};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::{Material, Motion, Part, Scene, Shape};
+use super::{Material, Motion, Part, Scene, Servo, Shape};
 
 /// Joints (actions, sensors).
 pub const JOINTS: usize = 8;
@@ -125,8 +129,28 @@ pub const SIGMA: f64 = 1.0;
 pub const CARRY: f64 = 1.0;
 /// A success lifts the object at least this far.
 pub const LIFT_SUCCESS: f64 = 0.5;
-/// Object radius and half length of its cylindrical part.
-const OBJECT: (f64, f64) = (0.2, 0.3);
+/// The glass's half height, from the table to the top of its upper disc.
+const GLASS_HALF_HEIGHT: f64 = 0.51;
+/// The glass (`objectP00`–`P02` of the authors' file): a cylinder of radius 0.2 and
+/// height 1 between two flat square discs 0.45 × 0.02 × 0.45; 0.07 in all. The lower
+/// disc gives it a flat foot, so a touch slides it rather than tipping it over.
+const GLASS: [Part; 3] = [
+    Part {
+        shape: Shape::CylinderY(0.5, 0.2),
+        offset: [0.0; 3],
+        mass: 0.05,
+    },
+    Part {
+        shape: Shape::Cuboid([0.225, 0.01, 0.225]),
+        offset: [0.0, -0.5, 0.0],
+        mass: 0.01,
+    },
+    Part {
+        shape: Shape::Cuboid([0.225, 0.01, 0.225]),
+        offset: [0.0, 0.5, 0.0],
+        mass: 0.01,
+    },
+];
 
 /// Configuration of the grasping task; `Default` is phase 1.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -302,17 +326,22 @@ fn build(config: &GraspConfig, object: [f64; 2]) -> (Scene, Bodies) {
         (palm, finger2, [-3.0, -3.0, -3.5], [0.0, 0.0, 1.0]),
     ];
     for (j, (a, b, anchor, axis)) in chain.into_iter().enumerate() {
-        s.add_hinge(a, b, anchor, axis, LIMITS[j], TAU_MAX[j]);
+        s.add_hinge(
+            a,
+            b,
+            anchor,
+            axis,
+            LIMITS[j],
+            Servo {
+                tau_max: TAU_MAX[j],
+                rate: 0.9 * TAU_MAX[j] / 100.0,
+            },
+        );
     }
-    let (r, h) = OBJECT;
     let object = s.add_body(
         Motion::Dynamic,
-        [object[0], TABLE_TOP + h + r, object[1]],
-        &[Part {
-            shape: Shape::CapsuleY(h, r),
-            offset: [0.0; 3],
-            mass: 0.07,
-        }],
+        [object[0], TABLE_TOP + GLASS_HALF_HEIGHT, object[1]],
+        &GLASS,
         m,
     );
     (
@@ -596,6 +625,29 @@ mod tests {
         };
         assert!(run(Gripper::Learned) > 0.2);
         assert!(run(Gripper::Reflex).abs() < 0.05);
+    }
+
+    #[test]
+    fn the_light_gripper_servo_is_fast() {
+        // The authors' rate coefficient D = 0.9·τ_max/100 (0.09 s for the gripper): the
+        // gripper closes most of the way in 0.2 s, the shoulder (D = 0.9 s) moves a fifth.
+        let mut env = Grasp::new(GraspConfig::default()).unwrap();
+        let mut obs = [0.0; OBS_DIM];
+        env.reset(Some(1), &mut obs);
+        let mut action = [0.0; JOINTS];
+        action[0] = -1.0;
+        action[JOINTS - 1] = 1.0;
+        for _ in 0..20 {
+            env.step(&action, &mut obs);
+        }
+        let s = env.scene();
+        let moved = |j: usize, from: f64, to: f64| (s.joint_angle(j) - from) / (to - from);
+        assert!(
+            moved(JOINTS - 1, 0.0, 0.9) > 0.8,
+            "gripper {}",
+            s.joint_angle(7)
+        );
+        assert!(moved(0, 0.0, -1.0) < 0.3, "shoulder {}", s.joint_angle(0));
     }
 
     #[test]

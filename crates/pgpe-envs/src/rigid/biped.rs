@@ -83,7 +83,7 @@ use pgpe::rng::{Rng, rng_from_seed};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::{Material, Motion, Part, Scene, Shape};
+use super::{Material, Motion, Part, Scene, Servo, Shape};
 
 /// Joints (actions, sensors).
 pub const JOINTS: usize = 11;
@@ -220,6 +220,14 @@ fn capsule_y(len: f64, mass: f64) -> Part {
     }
 }
 
+/// Joint `j`'s servo: the authors' rate coefficient D = 1 (reference spec §3.4.2).
+fn servo(j: usize) -> Servo {
+    Servo {
+        tau_max: TAU_MAX[j],
+        rate: 1.0,
+    }
+}
+
 /// Builds the robot, the floor and the parked balls.
 fn build(config: &BipedConfig) -> (Scene, Bodies) {
     let mut s = Scene::new(config.dt);
@@ -289,7 +297,7 @@ fn build(config: &BipedConfig) -> (Scene, Bodies) {
         [2.06, 0.86, 0.0],
         [1.0, 0.0, 0.0],
         LIMITS[0],
-        TAU_MAX[0],
+        servo(0),
     );
     s.add_hinge(
         torso,
@@ -297,7 +305,7 @@ fn build(config: &BipedConfig) -> (Scene, Bodies) {
         [-2.06, 0.86, 0.0],
         [1.0, 0.0, 0.0],
         LIMITS[1],
-        TAU_MAX[1],
+        servo(1),
     );
     s.add_hinge(
         torso,
@@ -305,7 +313,7 @@ fn build(config: &BipedConfig) -> (Scene, Bodies) {
         [0.0, -1.6, 0.0],
         [0.0, 1.0, 0.0],
         LIMITS[2],
-        TAU_MAX[2],
+        servo(2),
     );
     let mut legs = [[0usize; 4]; 2];
     for (side, x) in [1.2f64, -1.2].into_iter().enumerate() {
@@ -351,7 +359,7 @@ fn build(config: &BipedConfig) -> (Scene, Bodies) {
             } else {
                 axis
             };
-            s.add_hinge(p, leg[child], [x, y, 0.0], axis, LIMITS[j], TAU_MAX[j]);
+            s.add_hinge(p, leg[child], [x, y, 0.0], axis, LIMITS[j], servo(j));
         }
     }
     let balls = std::array::from_fn(|i| {

@@ -22,9 +22,10 @@
 //!   q, and a positive q is the child turning about −axis relative to its parent — the
 //!   reading under which the authors' stops bend knees backwards and lift the arm
 //!   towards the table).
-//! * Actuation is the authors' saturated servo τ = τ_max·sat(G·(q* − q − q̇)) with
-//!   G = [`SERVO_GAIN`] = 16 (reference spec §3.4.2: `tanh`), here with rapier's implicit
-//!   motor (stiffness = damping = G·τ_max, force cap τ_max): a clamp instead of tanh,
+//! * Actuation is the authors' saturated servo τ = τ_max·sat(G·(q* − q − D·q̇)) with
+//!   G = [`SERVO_GAIN`] = 16 and a rate coefficient D per joint ([`Servo`]; reference
+//!   spec §3.4.2–3: `tanh`), here with rapier's implicit motor (stiffness G·τ_max,
+//!   damping G·τ_max·D, force cap τ_max): a clamp instead of tanh,
 //!   and stable at the stiff gains where an explicit torque would chatter.
 //!   [`Scene::joint_torque`] reports τ/τ_max of the servo at the current state.
 //! * Bodies never sleep (`can_sleep(false)`): a sleeping body ignores its motors.
@@ -52,6 +53,8 @@ pub enum Shape {
     CapsuleY(f64, f64),
     /// A capsule along x: half length of the cylindrical part, radius.
     CapsuleX(f64, f64),
+    /// A cylinder along y: half height, radius.
+    CylinderY(f64, f64),
     /// A ball of this radius.
     Ball(f64),
 }
@@ -84,6 +87,16 @@ pub enum Motion {
     Dynamic,
 }
 
+/// A hinge's saturated PD servo τ = τ_max·sat(G·(q* − q − D·q̇)), G = [`SERVO_GAIN`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Servo {
+    /// Strength τ_max (the torque cap).
+    pub tau_max: f64,
+    /// Rate coefficient D in seconds: the servo's time constant (the biped's 1; the
+    /// grasping arm's 0.9·τ_max/100, reference spec §3.4.3).
+    pub rate: f64,
+}
+
 /// A hinge: a revolute multibody joint with stops and a servo.
 #[derive(Clone, Debug)]
 struct Hinge {
@@ -94,7 +107,7 @@ struct Hinge {
     joint: RevoluteJoint,
     /// The joint's rapier axis (−the given axis) in the parent's frame.
     axis: Vector,
-    tau_max: f64,
+    servo: Servo,
     target: f64,
 }
 
@@ -110,6 +123,14 @@ pub struct Scene {
 pub struct Material {
     /// Coulomb friction coefficient.
     pub friction: f64,
+}
+
+impl Servo {
+    /// rapier's motor stiffness G·τ_max and damping G·τ_max·D.
+    fn gains(&self) -> (f32, f32) {
+        let k = SERVO_GAIN * self.tau_max;
+        (k as f32, (k * self.rate) as f32)
+    }
 }
 
 fn vec3(v: [f64; 3]) -> Vector {
@@ -158,6 +179,7 @@ impl Scene {
                     }
                     Shape::CapsuleY(h, r) => ColliderBuilder::capsule_y(h as f32, r as f32),
                     Shape::CapsuleX(h, r) => ColliderBuilder::capsule_x(h as f32, r as f32),
+                    Shape::CylinderY(h, r) => ColliderBuilder::cylinder(h as f32, r as f32),
                     Shape::Ball(r) => ColliderBuilder::ball(r as f32),
                 }
                 .translation(vec3(p.offset))
@@ -178,8 +200,8 @@ impl Scene {
     }
 
     /// Joins `child` to `parent` by a hinge at the world point `anchor` about the world
-    /// `axis` with stops `limits` (rad, ODE's sign convention, see the module docs) and a
-    /// servo of strength `tau_max`, target 0; returns the hinge index.
+    /// `axis` with stops `limits` (rad, ODE's sign convention, see the module docs) and
+    /// `servo`, target 0; returns the hinge index.
     ///
     /// # Panics
     ///
@@ -191,21 +213,21 @@ impl Scene {
         anchor: [f64; 3],
         axis: [f64; 3],
         limits: [f64; 2],
-        tau_max: f64,
+        servo: Servo,
     ) -> usize {
         let p0 = self.world.bodies[self.bodies[parent].handle].translation();
         let c0 = self.world.bodies[self.bodies[child].handle].translation();
         let a = vec3(anchor);
         // ODE's convention: q > 0 is the child turning about −axis.
         let axis = -vec3(axis).normalize();
-        let k = (SERVO_GAIN * tau_max) as f32;
+        let (k, d) = servo.gains();
         let joint = RevoluteJointBuilder::new(axis)
             .local_anchor1(a - p0)
             .local_anchor2(a - c0)
             .limits([limits[0] as f32, limits[1] as f32])
             .motor_model(MotorModel::ForceBased)
-            .motor_position(0.0, k, k)
-            .motor_max_force(tau_max as f32)
+            .motor_position(0.0, k, d)
+            .motor_max_force(servo.tau_max as f32)
             .build();
         let handle = self
             .world
@@ -226,7 +248,7 @@ impl Scene {
             handle,
             joint,
             axis,
-            tau_max,
+            servo,
             target: 0.0,
         });
         self.hinges.len() - 1
@@ -236,14 +258,14 @@ impl Scene {
     pub fn set_targets(&mut self, targets: &[f64]) {
         for (h, &q) in self.hinges.iter_mut().zip(targets) {
             h.target = q;
-            let k = (SERVO_GAIN * h.tau_max) as f32;
+            let (k, d) = h.servo.gains();
             if let Some((mb, link)) = self.world.multibody_joints.get_mut(h.handle) {
                 let joint = &mut mb
                     .link_mut(link)
                     .expect("the link of a live joint exists")
                     .joint
                     .data;
-                joint.set_motor_position(JointAxis::AngX, q as f32, k, k);
+                joint.set_motor_position(JointAxis::AngX, q as f32, k, d);
             }
         }
     }
@@ -283,10 +305,11 @@ impl Scene {
     }
 
     /// The servo's torque at the current state over its strength:
-    /// clamp(G·(q* − q − q̇), −1, 1) ∈ [−1, 1].
+    /// clamp(G·(q* − q − D·q̇), −1, 1) ∈ [−1, 1].
     pub fn joint_torque(&self, j: usize) -> f64 {
         let h = &self.hinges[j];
-        (SERVO_GAIN * (h.target - self.joint_angle(j) - self.joint_velocity(j))).clamp(-1.0, 1.0)
+        let error = h.target - self.joint_angle(j) - h.servo.rate * self.joint_velocity(j);
+        (SERVO_GAIN * error).clamp(-1.0, 1.0)
     }
 
     /// The summed normal force (contact impulses of the last step over dt) on the
