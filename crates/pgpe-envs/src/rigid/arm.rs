@@ -133,7 +133,7 @@ pub const LIFT_SUCCESS: f64 = 0.5;
 const GLASS_HALF_HEIGHT: f64 = 0.51;
 /// The glass (`objectP00`–`P02` of the authors' file): a cylinder of radius 0.2 and
 /// height 1 between two flat square discs 0.45 × 0.02 × 0.45; 0.07 in all. The lower
-/// disc gives it a flat foot, so a touch slides it rather than tipping it over.
+/// disc gives it a flat foot to stand on (a capsule balances on its round end).
 const GLASS: [Part; 3] = [
     Part {
         shape: Shape::CylinderY(0.5, 0.2),
@@ -630,7 +630,7 @@ mod tests {
     #[test]
     fn the_light_gripper_servo_is_fast() {
         // The authors' rate coefficient D = 0.9·τ_max/100 (0.09 s for the gripper): the
-        // gripper closes most of the way in 0.2 s, the shoulder (D = 0.9 s) moves a fifth.
+        // gripper closes most of the way in 0.2 s, the shoulder (D = 0.9 s) less than a third.
         let mut env = Grasp::new(GraspConfig::default()).unwrap();
         let mut obs = [0.0; OBS_DIM];
         env.reset(Some(1), &mut obs);
