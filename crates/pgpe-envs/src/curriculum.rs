@@ -132,24 +132,20 @@ impl PhaseResult {
     /// `None` when no run has a finite final mean. Ranking by return alone would pick a
     /// controller that pushes the object about over one that lifts it.
     pub fn best_run(&self) -> Option<&RunResult> {
-        let mut seen = vec![0usize; self.success.len()];
-        let mut best: Option<([f64; 3], &RunResult)> = None;
-        for r in &self.result.runs {
-            let Some(k) = seen.get_mut(r.arm) else {
-                continue;
-            };
-            let rate = |rates: &[Vec<f64>]| rates[r.arm].get(*k).copied().unwrap_or(0.0);
-            let key = [
-                rate(&self.success),
-                rate(&self.held),
-                r.history.final_value(),
-            ];
-            *k += 1;
-            if key[2].is_finite() && best.is_none_or(|(b, _)| key >= b) {
-                best = Some((key, r));
-            }
-        }
-        best.map(|(_, r)| r)
+        // `result.runs` is in (arm, run) order, and so are the rates flattened.
+        let rates = self
+            .success
+            .iter()
+            .flatten()
+            .zip(self.held.iter().flatten());
+        self.result
+            .runs
+            .iter()
+            .zip(rates)
+            .map(|(r, (&success, &held))| ([success, held, r.history.final_value()], r))
+            .filter(|(key, _)| key[2].is_finite())
+            .max_by(|(a, _), (b, _)| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal))
+            .map(|(_, r)| r)
     }
 
     /// Mean success rate of arm `arm` over its runs (NaN without runs).

@@ -1,9 +1,8 @@
 //! PGPE with and without symmetric sampling learns the extended pole-balancing task from
 //! the paper's defaults (a shortened Figure 1: 8 runs × 2000 episodes).
 
-use pgpe::experiment::{Arm, ExperimentConfig, run_experiment};
+use pgpe::experiment::{ExperimentConfig, run_experiment};
 use pgpe::policy::{ParamInit, PolicySpec};
-use pgpe::strategy::{PgpeConfig, StrategyConfig};
 use pgpe_envs::EnvConfig;
 
 #[test]
@@ -18,20 +17,7 @@ fn both_columns_of_algorithm_1_learn_to_balance() {
         init: ParamInit::Normal,
         env: EnvConfig::default(),
         policy: PolicySpec::default(),
-        arms: vec![
-            Arm {
-                label: "PGPE (SyS)".into(),
-                strategy: StrategyConfig::default(),
-            },
-            Arm {
-                label: "PGPE (no SyS)".into(),
-                strategy: StrategyConfig::Pgpe(PgpeConfig {
-                    symmetric: false,
-                    samples: 1,
-                    ..PgpeConfig::default()
-                }),
-            },
-        ],
+        arms: pgpe::testing::sys_and_no_sys(),
     };
     let result = run_experiment(&cfg, &|_| {}).unwrap();
     for curve in &result.curves {

@@ -140,14 +140,15 @@ impl<E> ExperimentConfig<E> {
                 self.seed
             ));
         }
-        if h.grid != self.train_config().grid() || h.values.len() != h.grid.len() {
+        let grid = self.train_config().grid();
+        if h.grid != grid || h.values.len() != h.grid.len() {
             return Some(format!(
                 "run {} has {} curve values on a grid of {} points, expected {} \
                  (episodes = {}, record_every = {})",
                 h.run,
                 h.values.len(),
                 h.grid.len(),
-                self.train_config().grid().len(),
+                grid.len(),
                 self.episodes,
                 self.record_every
             ));

@@ -309,6 +309,29 @@ mod tests {
     use super::*;
     use crate::output::tests::sample;
 
+    /// The file names in `dir`, sorted.
+    fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// (field, stored, requested) of a [`Error::ConfigMismatch`]; panics on another error.
+    fn mismatch(e: Error) -> (String, String, String) {
+        match e {
+            Error::ConfigMismatch {
+                field,
+                stored,
+                requested,
+                ..
+            } => (field, stored, requested),
+            e => panic!("{e}"),
+        }
+    }
+
     fn with_nonfinite(mut r: RunResult) -> RunResult {
         r.history.final_center = vec![f64::NAN, f64::INFINITY, -0.0, 0.1 + 0.2];
         r
@@ -345,10 +368,7 @@ mod tests {
         assert_eq!((v["arm"].as_u64(), v["run"].as_u64()), (Some(1), Some(0)));
         assert_eq!(v["history"]["final_center"][0], "NaN");
         // no temporary files are left behind
-        let names: Vec<String> = std::fs::read_dir(store.dir())
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
+        let names = names(store.dir());
         assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
     }
 
@@ -361,12 +381,7 @@ mod tests {
         std::fs::write(store.dir().join(".a9-r9.json.tmp"), "{").unwrap();
         std::fs::write(store.dir().join("notes.txt"), "keep").unwrap();
         let store = RunStore::create(tmp.path(), &cfg).unwrap();
-        let mut names: Vec<String> = std::fs::read_dir(store.dir())
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        names.sort();
-        assert_eq!(names, ["experiment.json", "notes.txt"]);
+        assert_eq!(names(store.dir()), ["experiment.json", "notes.txt"]);
         assert!(RunStore::open(tmp.path(), &cfg).unwrap().1.is_empty());
     }
 
@@ -414,40 +429,24 @@ mod tests {
                 samples: 4,
                 ..Default::default()
             });
-        match RunStore::open(tmp.path(), &other).unwrap_err() {
-            Error::ConfigMismatch {
-                field,
-                stored,
-                requested,
-                ..
-            } => assert_eq!(
-                (field.as_str(), stored.as_str(), requested.as_str()),
-                ("arms[1].strategy.samples", "2", "4")
-            ),
-            e => panic!("{e}"),
-        }
+        assert_eq!(
+            mismatch(RunStore::open(tmp.path(), &other).unwrap_err()),
+            ("arms[1].strategy.samples".into(), "2".into(), "4".into())
+        );
         let mut other = cfg.clone();
         other.arms.pop();
-        match RunStore::open(tmp.path(), &other).unwrap_err() {
-            Error::ConfigMismatch { field, .. } => assert_eq!(field, "arms"),
-            e => panic!("{e}"),
-        }
+        assert_eq!(
+            mismatch(RunStore::open(tmp.path(), &other).unwrap_err()).0,
+            "arms"
+        );
         // a field only in the file
         let path = tmp.path().join("runs").join(EXPERIMENT_JSON);
         let text = std::fs::read_to_string(&path).unwrap();
         std::fs::write(&path, text.replacen('{', "{\"extra\": [1, 2],", 1)).unwrap();
-        match RunStore::open(tmp.path(), &cfg).unwrap_err() {
-            Error::ConfigMismatch {
-                field,
-                stored,
-                requested,
-                ..
-            } => assert_eq!(
-                (field.as_str(), stored.as_str(), requested.as_str()),
-                ("extra", "[1,2]", "absent")
-            ),
-            e => panic!("{e}"),
-        }
+        assert_eq!(
+            mismatch(RunStore::open(tmp.path(), &cfg).unwrap_err()),
+            ("extra".into(), "[1,2]".into(), "absent".into())
+        );
     }
 
     #[test]
