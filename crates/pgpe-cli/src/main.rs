@@ -1,5 +1,5 @@
 //! `pgpe`: run the paper's experiments, train one controller, list the defaults, re-plot,
-//! draw a learned controller.
+//! watch a long experiment, draw a learned controller.
 //!
 //! The binary holds no logic of its own: it parses arguments, loads files with one-line
 //! errors and calls the `pgpe` library. Every error prints one line on stderr and exits
@@ -32,6 +32,12 @@ enum Command {
     /// Re-draw curves.svg and curves.png of an output folder from its curves.csv.
     Plot {
         /// An output folder of `pgpe run`.
+        dir: PathBuf,
+    },
+    /// How far an experiment folder is (also while it runs): runs saved per arm, final
+    /// means so far, and the curves of the saved runs in DIR/partial/.
+    Status {
+        /// An output folder of `pgpe run` (finished, stopped or still running).
         dir: PathBuf,
     },
     /// Replay a saved controller (`train --save`, `best_*.json`) and draw it: GIF + PNG strip.
@@ -89,6 +95,7 @@ fn main() -> ExitCode {
         Command::Train(args) => cmd::train::run(args),
         Command::List => cmd::list::run(),
         Command::Plot { dir } => cmd::plot::run(&dir),
+        Command::Status { dir } => cmd::status::run(&dir),
         Command::Render(args) => cmd::render::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     };

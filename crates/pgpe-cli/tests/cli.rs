@@ -7,13 +7,6 @@ mod common;
 
 use common::*;
 
-fn smoke() -> String {
-    repo_root()
-        .join("experiments/smoke.toml")
-        .display()
-        .to_string()
-}
-
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let p = dir.join(name);
     std::fs::write(&p, text).unwrap();
@@ -24,7 +17,7 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
 fn smoke_experiment_writes_every_output() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("smoke");
-    let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let o = run_smoke(&out, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     for f in EXPERIMENT_FILES {
         assert!(out.join(f).is_file(), "{f} missing");

@@ -9,21 +9,6 @@ mod common;
 
 use common::*;
 
-fn smoke() -> String {
-    repo_root()
-        .join("experiments/smoke.toml")
-        .display()
-        .to_string()
-}
-
-/// `pgpe run smoke.toml --out DIR --quiet EXTRA…`.
-fn run_smoke(out: &Path, extra: &[&str]) -> std::process::Output {
-    let smoke = smoke();
-    let mut args = vec!["run", &smoke, "--out", out.to_str().unwrap(), "--quiet"];
-    args.extend_from_slice(extra);
-    pgpe(&args)
-}
-
 /// Every file under `dir` (relative path → bytes).
 fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
@@ -94,7 +79,8 @@ fn a_resumed_run_writes_the_bytes_of_an_uninterrupted_one() {
 
     let b = tmp.path().join("b");
     interrupted(&b, &["a0-r1.json", "a1-r0.json", "a1-r2.json"]);
-    let o = pgpe(&["run", &smoke(), "--out", b.to_str().unwrap(), "--resume"]);
+    let smoke = smoke();
+    let o = pgpe(&["run", &smoke, "--out", b.to_str().unwrap(), "--resume"]);
     let stdout = ok(&o);
     assert!(stdout.contains("3 of 6 runs were done before"), "{stdout}");
     assert_same_tree(&a, &b);

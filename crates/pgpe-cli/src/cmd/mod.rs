@@ -6,6 +6,7 @@ pub mod list;
 pub mod plot;
 pub mod render;
 pub mod run;
+pub mod status;
 pub mod train;
 
 use std::io::IsTerminal;

@@ -54,3 +54,19 @@ pub const EXPERIMENT_FILES: [&str; 5] = [
     "curves.svg",
     "curves.png",
 ];
+
+/// experiments/smoke.toml, as an argument.
+pub fn smoke() -> String {
+    repo_root()
+        .join("experiments/smoke.toml")
+        .display()
+        .to_string()
+}
+
+/// `pgpe run smoke.toml --out DIR --quiet EXTRA…`.
+pub fn run_smoke(out: &Path, extra: &[&str]) -> Output {
+    let smoke = smoke();
+    let mut args = vec!["run", &smoke, "--out", out.to_str().unwrap(), "--quiet"];
+    args.extend_from_slice(extra);
+    pgpe(&args)
+}

@@ -237,8 +237,10 @@ pub struct Progress {
 
 /// Plays every (arm, run) of `cfg` on the current rayon pool (install a pool to choose the
 /// thread count) and aggregates the curves. `on_progress` is called after each run.
-/// Results are bitwise identical for any thread count. A failed run does not stop the
-/// others; the failure holds every run that finished.
+/// Results are bitwise identical for any thread count. Runs start in run-major order
+/// (run 0 of every arm, then run 1, …), so an experiment stopped early has about as many
+/// runs of each arm. A failed run does not stop the others; the failure holds every run
+/// that finished.
 pub fn run_experiment<E: MakeEnv + Clone + 'static>(
     cfg: &ExperimentConfig<E>,
     on_progress: &(dyn Fn(Progress) + Sync),
@@ -285,14 +287,15 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
         }
         *slot = Some(r);
     }
-    let todo: Vec<usize> = (0..slots.len()).filter(|&j| slots[j].is_none()).collect();
+    let todo = run_major(cfg.arms.len(), cfg.runs, |job| slots[job].is_none());
     let make: Arc<dyn MakeEnv> = Arc::new(cfg.env.clone());
     let total = todo.len();
     let done = AtomicUsize::new(0);
-    // per job: the finished run, if any, and the error, if any
-    let outcomes: Vec<(Option<RunResult>, Option<Error>)> = todo
-        .par_iter()
-        .with_max_len(1)
+    // per job: the job, the finished run, if any, and the error, if any; `par_bridge`
+    // hands the jobs out one at a time in `todo`'s order
+    let mut outcomes: Vec<(usize, Option<RunResult>, Option<Error>)> = todo
+        .iter()
+        .par_bridge()
         .map(|&job| {
             let (arm, run) = (job / cfg.runs, job % cfg.runs);
             let mut evaluator = SequentialEvaluator::from_arc(&make, &cfg.policy);
@@ -312,11 +315,13 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
             };
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             on_progress(Progress { done: d, total });
-            outcome
+            (job, outcome.0, outcome.1)
         })
         .collect();
+    // the first error in (arm, run) order, whatever order the runs finished in
+    outcomes.sort_by_key(|o| o.0);
     let mut first_error = None;
-    for (&job, (run, error)) in todo.iter().zip(outcomes) {
+    for (job, run, error) in outcomes {
         slots[job] = run;
         if first_error.is_none() {
             first_error = error;
@@ -330,6 +335,17 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
             partial: result,
         })),
     }
+}
+
+/// The jobs (`arm × runs + run`) with `todo(job)`, in run-major order: run 0 of every
+/// arm, then run 1 of every arm, and so on. Jobs start in this order, so an experiment
+/// stopped early holds about as many runs of each arm (a partial figure compares like
+/// with like).
+fn run_major(arms: usize, runs: usize, todo: impl Fn(usize) -> bool) -> Vec<usize> {
+    (0..runs)
+        .flat_map(|run| (0..arms).map(move |arm| arm * runs + run))
+        .filter(|&job| todo(job))
+        .collect()
 }
 
 /// Plays run `run` of arm `arm` with `evaluator` (which must evaluate `cfg.env` with
@@ -454,6 +470,31 @@ mod tests {
         // everything finished: nothing to play
         let all = resume_experiment(&cfg, full.runs.clone(), &|_| panic!("played"), &|_| {});
         assert_eq!(all.unwrap(), full);
+    }
+
+    #[test]
+    fn runs_start_in_run_major_order() {
+        assert_eq!(run_major(2, 3, |_| true), [0, 3, 1, 4, 2, 5]);
+        assert_eq!(run_major(2, 3, |job| job != 3), [0, 1, 4, 2, 5]);
+        // on one thread the runs finish in the order they start
+        let cfg = config();
+        let played = Mutex::new(Vec::new());
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let on_run = |r: &RunResult| {
+                played.lock().unwrap().push((r.history.run, r.arm));
+                Ok(())
+            };
+            resume_experiment(&cfg, Vec::new(), &on_run, &|_| {}).unwrap()
+        });
+        let played = played.into_inner().unwrap();
+        let mut sorted = played.clone();
+        sorted.sort();
+        assert_eq!(played, sorted);
+        assert_eq!(played.len(), 6);
     }
 
     #[test]

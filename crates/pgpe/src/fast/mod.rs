@@ -149,7 +149,7 @@ impl Default for FastPgpeConfig {
 impl FastPgpeConfig {
     /// Checks every field; errors name the field (`popsize`).
     pub fn validate(&self) -> Result<()> {
-        if self.popsize < 2 || self.popsize % 2 != 0 {
+        if self.popsize < 2 || !self.popsize.is_multiple_of(2) {
             return Err(Error::invalid(
                 "popsize",
                 format!("must be even and ≥ 2 (pairs μ ± ε), got {}", self.popsize),

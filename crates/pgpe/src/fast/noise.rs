@@ -268,7 +268,7 @@ impl NoiseStream {
     /// operations (Rust never fuses a·b + c), only more lanes at a time.
     #[inline]
     pub fn fill(&self, pair: u32, start: usize, out: &mut [f32]) {
-        debug_assert!(start % GROUP == 0);
+        debug_assert!(start.is_multiple_of(GROUP));
         let c = [pair, self.generation as u32, (self.generation >> 32) as u32];
         #[cfg(target_arch = "x86_64")]
         {

@@ -133,13 +133,13 @@ pub(crate) fn parse_curves(text: &str) -> std::result::Result<Vec<Curve>, String
                 c.label, c.runs
             ));
         }
-        if let Some(&last) = c.episodes.last() {
-            if episode <= last {
-                return Err(format!(
-                    "line {line}: arm {:?}: episode {episode} does not come after {last}",
-                    c.label
-                ));
-            }
+        if let Some(&last) = c.episodes.last()
+            && episode <= last
+        {
+            return Err(format!(
+                "line {line}: arm {:?}: episode {episode} does not come after {last}",
+                c.label
+            ));
         }
         c.episodes.push(episode);
         c.mean.push(mean);

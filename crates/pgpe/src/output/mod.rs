@@ -16,7 +16,7 @@
 //!
 //! [`RunStore`] keeps each finished run in `runs/` of the same folder as it finishes
 //! (`runs/experiment.json`, `runs/a{arm}-r{run}.json`), so that an interrupted
-//! experiment can be resumed.
+//! experiment can be resumed, and holds `runs/.lock` while it writes there.
 
 mod csv;
 mod json;
@@ -35,7 +35,7 @@ pub use csv::{read_curves, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
-pub use store::{EXPERIMENT_JSON, RUNS_DIR, RunStore};
+pub use store::{EXPERIMENT_JSON, LOCK_FILE, RUNS_DIR, RunStore, run_file_name};
 
 /// File name of the aggregated curves.
 pub const CURVES_CSV: &str = "curves.csv";

@@ -7,14 +7,20 @@
 //! | `experiment.json` | the resolved config the runs belong to (as `summary.json`'s `config`) |
 //! | `a{arm}-r{run}.json` | one finished run: `{"label", "arm", "run", "history"}`, `history` a [`RunHistory`] |
 //!
+//! | `.lock` | empty; locked (advisory, released when the process ends) while a [`RunStore`] writes |
+//!
 //! `arm` is the arm's index in the config (`label` its label), `run` the run index, both
-//! from 0. Every file is written to a hidden temporary file beside it (`.NAME.tmp`),
+//! from 0. Only one process at a time can write a store: a second `create` or `open` of
+//! a locked folder fails at once, naming `.lock` ([`RunStore::peek`] reads without the
+//! lock, to watch a running experiment). Every file is written to a hidden temporary file beside it (`.NAME.tmp`),
 //! flushed and renamed into place, so a kill mid-write leaves the old file or none,
 //! never half of one. Histories read back bit for bit (serde_json with
 //! `float_roundtrip`; non-finite values as `"NaN"`, `"inf"`, `"-inf"`).
 
+use std::fs::{File, TryLockError};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use serde::de::{Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
@@ -28,6 +34,8 @@ use crate::{Error, Result};
 pub const RUNS_DIR: &str = "runs";
 /// File name of the config the stored runs belong to.
 pub const EXPERIMENT_JSON: &str = "experiment.json";
+/// File name of the store's lock.
+pub const LOCK_FILE: &str = ".lock";
 
 /// One `a{arm}-r{run}.json`.
 #[derive(Serialize, Deserialize)]
@@ -41,10 +49,35 @@ struct RunFile {
 
 /// The finished runs of one experiment in `OUT/runs/`: [`RunStore::create`] starts it,
 /// [`RunStore::save`] adds a run, [`RunStore::open`] reads it back to resume.
+/// Holds the folder's lock (`.lock`) until the last clone is dropped.
 #[derive(Clone, Debug)]
 pub struct RunStore {
     dir: PathBuf,
     labels: Vec<String>,
+    _lock: Arc<File>,
+}
+
+/// Takes the lock of the store folder `dir` (creating `dir/.lock`), without waiting.
+///
+/// Errors: [`Error::Io`] naming `.lock`, of kind `WouldBlock` when another process (or
+/// another [`RunStore`] of this one) holds it.
+fn lock(dir: &Path) -> Result<Arc<File>> {
+    let path = dir.join(LOCK_FILE);
+    let file = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| Error::io(&path, e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(Arc::new(file)),
+        Err(TryLockError::WouldBlock) => {
+            let why = "another pgpe process is writing this experiment (wait for it or stop it)";
+            let e = std::io::Error::new(std::io::ErrorKind::WouldBlock, why);
+            Err(Error::io(&path, e))
+        }
+        Err(TryLockError::Error(e)) => Err(Error::io(&path, e)),
+    }
 }
 
 impl RunStore {
@@ -52,10 +85,12 @@ impl RunStore {
     /// removes the files an earlier experiment stored there (the store's own files
     /// only; anything else is left alone) and writes `experiment.json`.
     ///
-    /// Errors: [`Error::Io`] naming the folder or file.
+    /// Errors: [`Error::Io`] naming the folder or file (`.lock` when another process
+    /// writes the store).
     pub fn create<E: Serialize>(out: &Path, cfg: &ExperimentConfig<E>) -> Result<Self> {
         let dir = out.join(RUNS_DIR);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+        let lock = lock(&dir)?;
         for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
             let path = entry.map_err(|e| Error::io(&dir, e))?.path();
             let ours = path
@@ -72,16 +107,16 @@ impl RunStore {
         Ok(RunStore {
             dir,
             labels: cfg.labels(),
+            _lock: lock,
         })
     }
 
     /// Opens the store in `out/runs/` of an interrupted experiment `cfg`, with the runs
     /// it holds in (arm, run) order. Its `experiment.json` must describe `cfg` exactly.
     ///
-    /// Errors: [`Error::Io`] naming `out/runs` when it is missing or a file that cannot be
-    /// read; [`Error::ConfigMismatch`] naming the first field (in config order) in which
-    /// `experiment.json` differs from `cfg`; [`Error::Parse`] naming a damaged file or a
-    /// run file that does not hold the run its name says.
+    /// Errors: [`Error::Io`] naming `out/runs` when it is missing, `.lock` when another
+    /// process writes the store, or a file that cannot be read; otherwise as
+    /// [`RunStore::peek`].
     pub fn open<E: Serialize>(
         out: &Path,
         cfg: &ExperimentConfig<E>,
@@ -94,6 +129,26 @@ impl RunStore {
             );
             return Err(Error::io(&dir, e));
         }
+        let lock = lock(&dir)?;
+        let runs = Self::peek(out, cfg)?;
+        let store = RunStore {
+            dir,
+            labels: cfg.labels(),
+            _lock: lock,
+        };
+        Ok((store, runs))
+    }
+
+    /// The runs stored in `out/runs/` for the experiment `cfg`, in (arm, run) order,
+    /// read without taking the lock: safe while another process adds runs (each file
+    /// appears whole). Its `experiment.json` must describe `cfg` exactly.
+    ///
+    /// Errors: [`Error::Io`] naming `out/runs/experiment.json` when it is missing or a
+    /// file that cannot be read; [`Error::ConfigMismatch`] naming the first field (in
+    /// config order) in which `experiment.json` differs from `cfg`; [`Error::Parse`]
+    /// naming a damaged file or a run file that does not hold the run its name says.
+    pub fn peek<E: Serialize>(out: &Path, cfg: &ExperimentConfig<E>) -> Result<Vec<RunResult>> {
+        let dir = out.join(RUNS_DIR);
         let path = dir.join(EXPERIMENT_JSON);
         let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
         let stored: Ordered = serde_json::from_str(&text).map_err(|e| Error::Parse {
@@ -114,14 +169,11 @@ impl RunStore {
                 requested: describe(b),
             });
         }
-        let store = RunStore {
-            dir,
-            labels: cfg.labels(),
-        };
+        let labels = cfg.labels();
         let mut runs = Vec::new();
-        for arm in 0..cfg.arms.len() {
+        for (arm, label) in labels.iter().enumerate() {
             for run in 0..cfg.runs {
-                let path = store.run_path(arm, run);
+                let path = run_path(&dir, arm, run);
                 let text = match std::fs::read_to_string(&path) {
                     Ok(text) => text,
                     Err(e) if e.kind() == std::io::ErrorKind::NotFound => continue,
@@ -132,7 +184,6 @@ impl RunStore {
                     message,
                 };
                 let file: RunFile = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
-                let label = &store.labels[arm];
                 if (file.arm, file.run, file.history.run) != (arm, run, run) || &file.label != label
                 {
                     return Err(bad(format!(
@@ -150,7 +201,16 @@ impl RunStore {
                 runs.push(r);
             }
         }
-        Ok((store, runs))
+        Ok(runs)
+    }
+
+    /// Whether a process holds the lock of the store in `out/runs/` now (an experiment
+    /// is being written there); `false` when there is no store.
+    pub fn is_locked(out: &Path) -> bool {
+        let Ok(file) = File::open(out.join(RUNS_DIR).join(LOCK_FILE)) else {
+            return false;
+        };
+        matches!(file.try_lock_shared(), Err(TryLockError::WouldBlock))
     }
 
     /// The store's folder (`OUT/runs`).
@@ -160,7 +220,7 @@ impl RunStore {
 
     /// The file of run `run` of arm `arm`: `a{arm}-r{run}.json`.
     pub fn run_path(&self, arm: usize, run: usize) -> PathBuf {
-        self.dir.join(format!("a{arm}-r{run}.json"))
+        run_path(&self.dir, arm, run)
     }
 
     /// Writes one finished run to its file (atomically, replacing an older one).
@@ -181,6 +241,16 @@ impl RunStore {
         let text = serde_json::to_string_pretty(&file).map_err(|e| Error::io(&path, e.into()))?;
         write_atomic(&path, &(text + "\n"))
     }
+}
+
+/// The name of the file of run `run` of arm `arm` in a store folder: `a{arm}-r{run}.json`.
+pub fn run_file_name(arm: usize, run: usize) -> String {
+    format!("a{arm}-r{run}.json")
+}
+
+/// `dir/a{arm}-r{run}.json`.
+fn run_path(dir: &Path, arm: usize, run: usize) -> PathBuf {
+    dir.join(run_file_name(arm, run))
 }
 
 /// Whether `name` is a file the store writes: `experiment.json`, `a{arm}-r{run}.json`, or
@@ -347,7 +417,7 @@ mod tests {
         for r in runs.iter().rev() {
             store.save(r).unwrap();
         }
-        let (_, back) = RunStore::open(tmp.path(), &cfg).unwrap();
+        let back = RunStore::peek(tmp.path(), &cfg).unwrap();
         assert_eq!(back.len(), runs.len());
         for (a, b) in back.iter().zip(&runs) {
             assert_eq!((a.arm, a.history.run), (b.arm, b.history.run));
@@ -380,9 +450,41 @@ mod tests {
         store.save(&result.runs[0]).unwrap();
         std::fs::write(store.dir().join(".a9-r9.json.tmp"), "{").unwrap();
         std::fs::write(store.dir().join("notes.txt"), "keep").unwrap();
+        drop(store);
         let store = RunStore::create(tmp.path(), &cfg).unwrap();
-        assert_eq!(names(store.dir()), ["experiment.json", "notes.txt"]);
-        assert!(RunStore::open(tmp.path(), &cfg).unwrap().1.is_empty());
+        assert_eq!(
+            names(store.dir()),
+            [".lock", "experiment.json", "notes.txt"]
+        );
+        assert!(RunStore::peek(tmp.path(), &cfg).unwrap().is_empty());
+    }
+
+    #[test]
+    fn one_writer_at_a_time() {
+        let (cfg, result) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        let store = RunStore::create(tmp.path(), &cfg).unwrap();
+        store.save(&result.runs[0]).unwrap();
+        let locked = |e: Error| match e {
+            Error::Io { path, source } => {
+                path.ends_with("runs/.lock") && source.kind() == std::io::ErrorKind::WouldBlock
+            }
+            _ => false,
+        };
+        assert!(locked(RunStore::create(tmp.path(), &cfg).unwrap_err()));
+        let copy = store.clone();
+        drop(store);
+        let e = RunStore::open(tmp.path(), &cfg).unwrap_err();
+        assert!(e.to_string().contains("another pgpe process"), "{e}");
+        assert!(locked(e));
+        // reading without the lock works while the store is held
+        assert_eq!(RunStore::peek(tmp.path(), &cfg).unwrap().len(), 1);
+        assert!(RunStore::is_locked(tmp.path()));
+        drop(copy);
+        assert!(!RunStore::is_locked(tmp.path()));
+        let (_store, runs) = RunStore::open(tmp.path(), &cfg).unwrap();
+        assert_eq!(runs.len(), 1);
+        assert!(!RunStore::is_locked(&tmp.path().join("elsewhere")));
     }
 
     #[test]
@@ -473,7 +575,7 @@ mod tests {
         let path = store.run_path(0, 1);
         let text = std::fs::read_to_string(&path).unwrap();
         std::fs::write(&path, &text[..text.len() / 2]).unwrap();
-        let e = RunStore::open(tmp.path(), &cfg).unwrap_err();
+        let e = RunStore::peek(tmp.path(), &cfg).unwrap_err();
         assert!(
             matches!(&e, Error::Parse { path: p, .. } if p == &path),
             "{e}"
@@ -482,7 +584,7 @@ mod tests {
         // a valid run under another run's name
         std::fs::write(store.run_path(0, 0), &text).unwrap();
         std::fs::remove_file(&path).unwrap();
-        let e = RunStore::open(tmp.path(), &cfg).unwrap_err();
+        let e = RunStore::peek(tmp.path(), &cfg).unwrap_err();
         let msg = e.to_string();
         assert!(
             msg.contains("a0-r0.json") && msg.contains("holds run 1 of arm 0"),
@@ -493,11 +595,11 @@ mod tests {
         let mut r = result.runs[0].clone();
         r.history.seed ^= 1;
         store.save(&r).unwrap();
-        let msg = RunStore::open(tmp.path(), &cfg).unwrap_err().to_string();
+        let msg = RunStore::peek(tmp.path(), &cfg).unwrap_err().to_string();
         assert!(msg.contains("a0-r0.json") && msg.contains("seed"), "{msg}");
 
         std::fs::remove_file(store.dir().join(EXPERIMENT_JSON)).unwrap();
-        let msg = RunStore::open(tmp.path(), &cfg).unwrap_err().to_string();
+        let msg = RunStore::peek(tmp.path(), &cfg).unwrap_err().to_string();
         assert!(msg.contains("experiment.json"), "{msg}");
     }
 }

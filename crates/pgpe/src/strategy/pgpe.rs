@@ -140,7 +140,7 @@ impl PgpeConfig {
         if self.samples == 0 {
             return Err(Error::invalid("samples", "must be at least 1"));
         }
-        if self.symmetric && self.samples % 2 != 0 {
+        if self.symmetric && !self.samples.is_multiple_of(2) {
             return Err(Error::invalid(
                 "samples",
                 format!(

@@ -1,0 +1,118 @@
+//! `pgpe status DIR`: how far the experiment in an output folder has got, also while
+//! `pgpe run` is still writing it. Prints the runs saved per arm in `DIR/runs/` with
+//! each arm's final mean ± ½ std over them, says whether a process is writing the folder,
+//! and draws the curves of the saved runs to `DIR/partial/` (curves.csv, curves.svg,
+//! curves.png; legends give each arm's number of runs). Reads only; takes no lock.
+
+use std::path::Path;
+use std::time::SystemTime;
+
+use anyhow::{Context, Result};
+use pgpe::experiment::ExperimentResult;
+use pgpe::output::{
+    CURVES_CSV, CURVES_PNG, CURVES_SVG, EXPERIMENT_JSON, RUNS_DIR, RunStore, plot_curves,
+    run_file_name, write_curves_csv,
+};
+
+use crate::config::Experiment;
+
+/// The folder `pgpe status` draws into, inside the output folder.
+pub const PARTIAL_DIR: &str = "partial";
+
+/// Prints the state of the experiment in `dir` and writes `dir/partial/`.
+pub fn run(dir: &Path) -> Result<()> {
+    let path = dir.join(RUNS_DIR).join(EXPERIMENT_JSON);
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{} (not an output folder of `pgpe run`?)", path.display()))?;
+    let cfg: Experiment =
+        serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
+    let runs = RunStore::peek(dir, &cfg)?;
+    let last = runs
+        .iter()
+        .filter_map(|r| modified(&dir.join(RUNS_DIR), r.arm, r.history.run))
+        .max();
+    let (saved, total) = (runs.len(), cfg.runs * cfg.arms.len());
+    let result = ExperimentResult::from_runs(cfg.labels(), runs);
+
+    let state = if RunStore::is_locked(dir) {
+        "running (a pgpe process is writing it)".to_string()
+    } else if saved == total {
+        "finished".to_string()
+    } else {
+        format!(
+            "stopped; finish with `pgpe run FILE --out {} --resume`",
+            dir.display()
+        )
+    };
+    println!("{}: {saved} of {total} runs saved, {state}", cfg.name);
+    if let Some(ago) = last.and_then(|t| SystemTime::now().duration_since(t).ok()) {
+        println!("last run saved {} ago", short_duration(ago.as_secs()));
+    }
+    println!(
+        "{:<28} {:>7} {:>12} {:>10} {:>12}",
+        "arm", "runs", "final mean", "½ std", "auc"
+    );
+    for curve in &result.curves {
+        let s = curve.summary();
+        let runs = format!("{}/{}", s.runs, cfg.runs);
+        if s.runs == 0 {
+            println!(
+                "{:<28} {runs:>7} {:>12} {:>10} {:>12}",
+                s.label, "-", "-", "-"
+            );
+            continue;
+        }
+        println!(
+            "{:<28} {runs:>7} {:>12.3} {:>10.3} {:>12.3}",
+            s.label,
+            s.final_mean,
+            0.5 * s.final_std,
+            s.auc
+        );
+    }
+
+    let out = dir.join(PARTIAL_DIR);
+    std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
+    write_curves_csv(&out.join(CURVES_CSV), &result.curves)?;
+    let mut curves = result.curves;
+    for c in &mut curves {
+        c.label = format!("{} ({} of {} runs)", c.label, c.runs, cfg.runs);
+    }
+    let title = format!("{} (partial: {saved} of {total} runs)", cfg.name);
+    plot_curves(
+        &curves,
+        &title,
+        &out.join(CURVES_SVG),
+        &out.join(CURVES_PNG),
+    )?;
+    println!("partial curves → {}", out.display());
+    Ok(())
+}
+
+/// When the file of run `run` of arm `arm` in the store folder `runs` was written.
+fn modified(runs: &Path, arm: usize, run: usize) -> Option<SystemTime> {
+    std::fs::metadata(runs.join(run_file_name(arm, run)))
+        .and_then(|m| m.modified())
+        .ok()
+}
+
+/// `secs` as `"42 s"`, `"17 min"` or `"3 h 05 min"`.
+fn short_duration(secs: u64) -> String {
+    match secs {
+        0..60 => format!("{secs} s"),
+        60..3600 => format!("{} min", secs / 60),
+        _ => format!("{} h {:02} min", secs / 3600, secs % 3600 / 60),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn durations_read_naturally() {
+        assert_eq!(short_duration(42), "42 s");
+        assert_eq!(short_duration(17 * 60 + 59), "17 min");
+        assert_eq!(short_duration(3 * 3600 + 5 * 60 + 1), "3 h 05 min");
+    }
+}

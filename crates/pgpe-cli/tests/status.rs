@@ -1,0 +1,88 @@
+//! `pgpe status DIR` and the store's lock: the status of a stopped, running or finished
+//! experiment, its partial curves, and one writer per output folder.
+
+mod common;
+
+use common::*;
+
+#[test]
+fn status_counts_the_saved_runs_and_draws_their_curves() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("d");
+    ok(&run_smoke(&dir, &[]));
+    let d = dir.to_str().unwrap();
+    // finished: the partial curves are the experiment's curves
+    let out = ok(&pgpe(&["status", d]));
+    assert!(
+        out.starts_with("smoke: 6 of 6 runs saved, finished\n"),
+        "{out}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.join("partial/curves.csv")).unwrap(),
+        std::fs::read_to_string(dir.join("curves.csv")).unwrap()
+    );
+    for f in ["curves.svg", "curves.png"] {
+        assert!(
+            dir.join("partial").join(f).metadata().unwrap().len() > 0,
+            "{f}"
+        );
+    }
+    // stopped after three runs, none of the second arm
+    for name in ["a0-r2.json", "a1-r0.json", "a1-r1.json", "a1-r2.json"] {
+        std::fs::remove_file(dir.join("runs").join(name)).unwrap();
+    }
+    let out = ok(&pgpe(&["status", d]));
+    assert!(out.contains("2 of 6 runs saved, stopped"), "{out}");
+    assert!(out.contains("--resume"), "{out}");
+    let row = |label: &str| {
+        out.lines()
+            .find(|l| l.starts_with(label))
+            .unwrap_or_else(|| panic!("no row {label} in {out}"))
+            .split_whitespace()
+            .rev()
+            .take(4)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(row("PGPE (no SyS)"), ["-", "-", "-", "0/3"]);
+    assert_eq!(row("PGPE (SyS)")[3], "2/3");
+    let csv = std::fs::read_to_string(dir.join("partial/curves.csv")).unwrap();
+    assert!(csv.lines().skip(1).all(|l| l.ends_with(",2")), "{csv}");
+    let svg = std::fs::read_to_string(dir.join("partial/curves.svg")).unwrap();
+    assert!(svg.contains("partial: 2 of 6 runs"), "title missing");
+    assert!(svg.contains("(2 of 3 runs)"), "legend missing");
+}
+
+#[test]
+fn a_folder_being_written_is_reported_and_not_written_twice() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("d");
+    ok(&run_smoke(&dir, &[]));
+    std::fs::remove_file(dir.join("runs/a1-r1.json")).unwrap();
+    // another process writing the folder holds the lock
+    let lock = std::fs::File::open(dir.join("runs/.lock")).unwrap();
+    lock.lock().unwrap();
+    let d = dir.to_str().unwrap();
+    assert!(ok(&pgpe(&["status", d])).contains("5 of 6 runs saved, running"));
+    let lock_path = dir.join("runs/.lock").display().to_string();
+    for extra in [&["--resume"][..], &[]] {
+        let o = run_smoke(&dir, extra);
+        assert_bad(&o, &lock_path);
+        assert!(
+            stderr(&o).contains("another pgpe process"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    // nothing was cleared by the refused new run
+    assert!(dir.join("runs/a0-r0.json").is_file());
+    drop(lock);
+    ok(&run_smoke(&dir, &["--resume"]));
+    assert!(dir.join("runs/a1-r1.json").is_file());
+}
+
+#[test]
+fn status_of_a_folder_without_runs_names_the_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = pgpe(&["status", tmp.path().to_str().unwrap()]);
+    assert_bad(&o, "runs/experiment.json");
+}
