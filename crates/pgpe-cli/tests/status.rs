@@ -1,6 +1,8 @@
 //! `pgpe status DIR` and the store's lock: the status of a stopped, running or finished
 //! experiment, its partial curves, and one writer per output folder.
 
+use std::io::Write as _;
+
 mod common;
 
 use common::*;
@@ -58,11 +60,26 @@ fn a_folder_being_written_is_reported_and_not_written_twice() {
     let dir = tmp.path().join("d");
     ok(&run_smoke(&dir, &[]));
     std::fs::remove_file(dir.join("runs/a1-r1.json")).unwrap();
-    // another process writing the folder holds the lock
-    let lock = std::fs::File::open(dir.join("runs/.lock")).unwrap();
+    // another process, started ten minutes ago, writes the folder and holds the lock
+    let mut lock = std::fs::File::options()
+        .write(true)
+        .open(dir.join("runs/.lock"))
+        .unwrap();
     lock.lock().unwrap();
+    let start = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs()
+        - 600;
+    lock.set_len(0).unwrap();
+    writeln!(lock, "4242 {start}").unwrap();
     let d = dir.to_str().unwrap();
-    assert!(ok(&pgpe(&["status", d])).contains("5 of 6 runs saved, running"));
+    let out = ok(&pgpe(&["status", d]));
+    assert!(out.contains("5 of 6 runs saved, running\n"), "{out}");
+    assert!(
+        out.contains("process 4242 has saved 5 runs in 10 min; about 2 min to go"),
+        "{out}"
+    );
     let lock_path = dir.join("runs/.lock").display().to_string();
     for extra in [&["--resume"][..], &[]] {
         let o = run_smoke(&dir, extra);

@@ -1,16 +1,17 @@
 //! `pgpe status DIR`: how far the experiment in an output folder has got, also while
 //! `pgpe run` is still writing it. Prints the runs saved per arm in `DIR/runs/` with
-//! each arm's final mean ± ½ std over them, says whether a process is writing the folder,
-//! and draws the curves of the saved runs to `DIR/partial/` (curves.csv, curves.svg,
-//! curves.png; legends give each arm's number of runs). Reads only; takes no lock.
+//! each arm's final mean ± ½ std over them, says whether a process is writing the folder
+//! (with its pace and the time left at that pace), and draws the curves of the saved runs
+//! to `DIR/partial/` (curves.csv, curves.svg, curves.png; legends give each arm's number
+//! of runs). Reads only; takes no lock.
 
 use std::path::Path;
-use std::time::SystemTime;
+use std::time::{Duration, SystemTime};
 
 use anyhow::{Context, Result};
 use pgpe::experiment::ExperimentResult;
 use pgpe::output::{
-    CURVES_CSV, CURVES_PNG, CURVES_SVG, EXPERIMENT_JSON, RUNS_DIR, RunStore, plot_curves,
+    CURVES_CSV, CURVES_PNG, CURVES_SVG, EXPERIMENT_JSON, RUNS_DIR, RunStore, Writer, plot_curves,
     run_file_name, write_curves_csv,
 };
 
@@ -27,26 +28,42 @@ pub fn run(dir: &Path) -> Result<()> {
     let cfg: Experiment =
         serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
     let runs = RunStore::peek(dir, &cfg)?;
-    let last = runs
+    let saved_at: Vec<SystemTime> = runs
         .iter()
         .filter_map(|r| modified(&dir.join(RUNS_DIR), r.arm, r.history.run))
-        .max();
+        .collect();
     let (saved, total) = (runs.len(), cfg.runs * cfg.arms.len());
     let result = ExperimentResult::from_runs(cfg.labels(), runs);
+    let now = SystemTime::now();
+    let ago = |t: SystemTime| now.duration_since(t).unwrap_or_default();
 
-    let state = if RunStore::is_locked(dir) {
-        "running (a pgpe process is writing it)".to_string()
-    } else if saved == total {
-        "finished".to_string()
-    } else {
-        format!(
+    let writer = RunStore::writer(dir);
+    let state = match writer {
+        Some(_) => "running".to_string(),
+        None if saved == total => "finished".to_string(),
+        None => format!(
             "stopped; finish with `pgpe run FILE --out {} --resume`",
             dir.display()
-        )
+        ),
     };
     println!("{}: {saved} of {total} runs saved, {state}", cfg.name);
-    if let Some(ago) = last.and_then(|t| SystemTime::now().duration_since(t).ok()) {
-        println!("last run saved {} ago", short_duration(ago.as_secs()));
+    if let Some(last) = saved_at.iter().max() {
+        println!("last run saved {} ago", short_duration(ago(*last)));
+    }
+    if let Some(Writer { pid, since }) = writer {
+        let pid = pid.map_or("a process".to_string(), |p| format!("process {p}"));
+        match since {
+            Some(since) => {
+                let new = saved_at.iter().filter(|&&t| t >= since).count();
+                let (running, left) = (ago(since), total - saved);
+                print!("{pid} has saved {new} runs in {}", short_duration(running));
+                match remaining(left, new, running) {
+                    Some(eta) => println!("; about {} to go at that pace", short_duration(eta)),
+                    None => println!(),
+                }
+            }
+            None => println!("{pid} is writing it"),
+        }
     }
     println!(
         "{:<28} {:>7} {:>12} {:>10} {:>12}",
@@ -96,8 +113,14 @@ fn modified(runs: &Path, arm: usize, run: usize) -> Option<SystemTime> {
         .ok()
 }
 
-/// `secs` as `"42 s"`, `"17 min"` or `"3 h 05 min"`.
-fn short_duration(secs: u64) -> String {
+/// The time `left` more runs take when `done` runs took `took` (`None` before the first).
+fn remaining(left: usize, done: usize, took: Duration) -> Option<Duration> {
+    (done > 0).then(|| took.mul_f64(left as f64 / done as f64))
+}
+
+/// `d` as `"42 s"`, `"17 min"` or `"3 h 05 min"` (whole units, rounded down).
+fn short_duration(d: Duration) -> String {
+    let secs = d.as_secs();
     match secs {
         0..60 => format!("{secs} s"),
         60..3600 => format!("{} min", secs / 60),
@@ -111,8 +134,17 @@ mod tests {
 
     #[test]
     fn durations_read_naturally() {
-        assert_eq!(short_duration(42), "42 s");
-        assert_eq!(short_duration(17 * 60 + 59), "17 min");
-        assert_eq!(short_duration(3 * 3600 + 5 * 60 + 1), "3 h 05 min");
+        let s = Duration::from_secs;
+        assert_eq!(short_duration(s(42)), "42 s");
+        assert_eq!(short_duration(s(17 * 60 + 59)), "17 min");
+        assert_eq!(short_duration(s(3 * 3600 + 5 * 60 + 1)), "3 h 05 min");
+    }
+
+    #[test]
+    fn the_pace_so_far_gives_the_time_left() {
+        let s = Duration::from_secs;
+        assert_eq!(remaining(10, 4, s(600)), Some(s(1500)));
+        assert_eq!(remaining(0, 4, s(600)), Some(s(0)));
+        assert_eq!(remaining(10, 0, s(600)), None);
     }
 }

@@ -35,7 +35,7 @@ pub use csv::{read_curves, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
-pub use store::{EXPERIMENT_JSON, LOCK_FILE, RUNS_DIR, RunStore, run_file_name};
+pub use store::{EXPERIMENT_JSON, LOCK_FILE, RUNS_DIR, RunStore, Writer, run_file_name};
 
 /// File name of the aggregated curves.
 pub const CURVES_CSV: &str = "curves.csv";

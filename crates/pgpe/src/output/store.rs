@@ -7,7 +7,7 @@
 //! | `experiment.json` | the resolved config the runs belong to (as `summary.json`'s `config`) |
 //! | `a{arm}-r{run}.json` | one finished run: `{"label", "arm", "run", "history"}`, `history` a [`RunHistory`] |
 //!
-//! | `.lock` | empty; locked (advisory, released when the process ends) while a [`RunStore`] writes |
+//! | `.lock` | `PID START` (the writer's process id, its start in Unix seconds); locked (advisory, released when the process ends) while a [`RunStore`] writes |
 //!
 //! `arm` is the arm's index in the config (`label` its label), `run` the run index, both
 //! from 0. Only one process at a time can write a store: a second `create` or `open` of
@@ -21,6 +21,7 @@ use std::fs::{File, TryLockError};
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
+use std::time::{Duration, SystemTime};
 
 use serde::de::{Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
@@ -57,20 +58,40 @@ pub struct RunStore {
     _lock: Arc<File>,
 }
 
-/// Takes the lock of the store folder `dir` (creating `dir/.lock`), without waiting.
+/// The process writing a store, as [`RunStore::writer`] finds it (each field `None` when
+/// `.lock` does not say).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Writer {
+    /// Its process id.
+    pub pid: Option<u32>,
+    /// When it took the lock.
+    pub since: Option<SystemTime>,
+}
+
+/// Takes the lock of the store folder `dir` (creating `dir/.lock`), without waiting, and
+/// writes `PID START` into it.
 ///
 /// Errors: [`Error::Io`] naming `.lock`, of kind `WouldBlock` when another process (or
 /// another [`RunStore`] of this one) holds it.
 fn lock(dir: &Path) -> Result<Arc<File>> {
     let path = dir.join(LOCK_FILE);
-    let file = File::options()
+    let mut file = File::options()
         .create(true)
         .truncate(false)
         .write(true)
         .open(&path)
         .map_err(|e| Error::io(&path, e))?;
     match file.try_lock() {
-        Ok(()) => Ok(Arc::new(file)),
+        Ok(()) => {
+            let start = SystemTime::now()
+                .duration_since(SystemTime::UNIX_EPOCH)
+                .unwrap_or_default()
+                .as_secs();
+            file.set_len(0)
+                .and_then(|()| writeln!(file, "{} {start}", std::process::id()))
+                .map_err(|e| Error::io(&path, e))?;
+            Ok(Arc::new(file))
+        }
         Err(TryLockError::WouldBlock) => {
             let why = "another pgpe process is writing this experiment (wait for it or stop it)";
             let e = std::io::Error::new(std::io::ErrorKind::WouldBlock, why);
@@ -204,13 +225,23 @@ impl RunStore {
         Ok(runs)
     }
 
-    /// Whether a process holds the lock of the store in `out/runs/` now (an experiment
-    /// is being written there); `false` when there is no store.
-    pub fn is_locked(out: &Path) -> bool {
-        let Ok(file) = File::open(out.join(RUNS_DIR).join(LOCK_FILE)) else {
-            return false;
-        };
-        matches!(file.try_lock_shared(), Err(TryLockError::WouldBlock))
+    /// The process that holds the lock of the store in `out/runs/` now (an experiment is
+    /// being written there), if any; `None` also when there is no store. Probes the lock
+    /// with a shared lock for an instant.
+    pub fn writer(out: &Path) -> Option<Writer> {
+        let path = out.join(RUNS_DIR).join(LOCK_FILE);
+        let file = File::open(&path).ok()?;
+        if !matches!(file.try_lock_shared(), Err(TryLockError::WouldBlock)) {
+            return None;
+        }
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let mut words = text.split_whitespace();
+        let pid = words.next().and_then(|w| w.parse().ok());
+        let since = words
+            .next()
+            .and_then(|w| w.parse().ok())
+            .and_then(|secs| SystemTime::UNIX_EPOCH.checked_add(Duration::from_secs(secs)));
+        Some(Writer { pid, since })
     }
 
     /// The store's folder (`OUT/runs`).
@@ -479,12 +510,16 @@ mod tests {
         assert!(locked(e));
         // reading without the lock works while the store is held
         assert_eq!(RunStore::peek(tmp.path(), &cfg).unwrap().len(), 1);
-        assert!(RunStore::is_locked(tmp.path()));
+        let writer = RunStore::writer(tmp.path()).unwrap();
+        assert_eq!(writer.pid, Some(std::process::id()));
+        let age = SystemTime::now().duration_since(writer.since.unwrap());
+        assert!(age.unwrap() < Duration::from_secs(120), "{writer:?}");
         drop(copy);
-        assert!(!RunStore::is_locked(tmp.path()));
+        assert_eq!(RunStore::writer(tmp.path()), None);
         let (_store, runs) = RunStore::open(tmp.path(), &cfg).unwrap();
         assert_eq!(runs.len(), 1);
-        assert!(!RunStore::is_locked(&tmp.path().join("elsewhere")));
+        assert!(RunStore::writer(tmp.path()).is_some());
+        assert_eq!(RunStore::writer(&tmp.path().join("elsewhere")), None);
     }
 
     #[test]
