@@ -8,14 +8,18 @@ use std::path::{Path, PathBuf};
 mod common;
 
 use common::*;
+use pgpe::output::LOCK_FILE;
 
-/// Every file under `dir` (relative path → bytes).
+/// Every file under `dir` but the store's lock (relative path → bytes).
 fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
     fn walk(root: &Path, dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
             if path.is_dir() {
                 walk(root, &path, out);
+            } else if path.file_name() == Some(LOCK_FILE.as_ref()) {
+                // the writer's process id and start time: not an output
+                continue;
             } else {
                 let rel = path.strip_prefix(root).unwrap().to_path_buf();
                 out.insert(rel, std::fs::read(&path).unwrap());

@@ -119,16 +119,19 @@ pub fn run(args: RunArgs) -> Result<()> {
     let out = args
         .out
         .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
+    // Fail on an unwritable folder before spending the compute.
+    let create_out =
+        || std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()));
+    if let Some(runner) = curriculum {
+        create_out()?;
+        return super::curriculum::run(runner, &args.file, &out, args.threads, args.quiet);
+    }
     // Every run is saved in OUT/runs/ as it finishes; a new experiment first clears what
     // an older one saved there, `--resume` reads it back.
     let (store, finished) = if args.resume {
         RunStore::open(&out, &cfg).context("--resume")?
     } else {
-        // Fail on an unwritable folder before spending the compute.
-        std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()))?;
-        if let Some(runner) = curriculum {
-            return super::curriculum::run(runner, &args.file, &out, args.threads, args.quiet);
-        }
+        create_out()?;
         (RunStore::create(&out, &cfg)?, Vec::new())
     };
     let total = cfg.runs * cfg.arms.len();
