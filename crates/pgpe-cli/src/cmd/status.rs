@@ -23,8 +23,12 @@ pub const PARTIAL_DIR: &str = "partial";
 /// Prints the state of the experiment in `dir` and writes `dir/partial/`.
 pub fn run(dir: &Path) -> Result<()> {
     let path = dir.join(RUNS_DIR).join(EXPERIMENT_JSON);
-    let text = std::fs::read_to_string(&path)
-        .with_context(|| format!("{} (not an output folder of `pgpe run`?)", path.display()))?;
+    let text = std::fs::read_to_string(&path).with_context(|| {
+        format!(
+            "{} (status reads the runs/ that a plain `pgpe run` keeps; a curriculum keeps none)",
+            path.display()
+        )
+    })?;
     let cfg: Experiment =
         serde_json::from_str(&text).with_context(|| format!("{}", path.display()))?;
     let runs = RunStore::peek(dir, &cfg)?;
@@ -56,7 +60,11 @@ pub fn run(dir: &Path) -> Result<()> {
             Some(since) => {
                 let new = saved_at.iter().filter(|&&t| t >= since).count();
                 let (running, left) = (ago(since), total - saved);
-                print!("{pid} has saved {new} runs in {}", short_duration(running));
+                let runs = if new == 1 { "run" } else { "runs" };
+                print!(
+                    "{pid} has saved {new} {runs} in {}",
+                    short_duration(running)
+                );
                 match remaining(left, new, running) {
                     Some(eta) => println!("; about {} to go at that pace", short_duration(eta)),
                     None => println!(),
