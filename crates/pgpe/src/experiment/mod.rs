@@ -299,7 +299,7 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
         .map(|&job| {
             let (arm, run) = (job / cfg.runs, job % cfg.runs);
             let mut evaluator = SequentialEvaluator::from_arc(&make, &cfg.policy);
-            let outcome = match run_one(cfg, arm, run, &mut evaluator, &mut ()) {
+            let (finished, error) = match run_one(cfg, arm, run, &mut evaluator, &mut ()) {
                 Ok(history) => {
                     let r = RunResult { arm, history };
                     let error = on_run(&r).err();
@@ -315,7 +315,7 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
             };
             let d = done.fetch_add(1, Ordering::Relaxed) + 1;
             on_progress(Progress { done: d, total });
-            (job, outcome.0, outcome.1)
+            (job, finished, error)
         })
         .collect();
     // the first error in (arm, run) order, whatever order the runs finished in
