@@ -22,7 +22,8 @@ pub const PARTIAL_DIR: &str = "partial";
 
 /// Prints the state of the experiment in `dir` and writes `dir/partial/`.
 pub fn run(dir: &Path) -> Result<()> {
-    let path = dir.join(RUNS_DIR).join(EXPERIMENT_JSON);
+    let runs_dir = dir.join(RUNS_DIR);
+    let path = runs_dir.join(EXPERIMENT_JSON);
     let text = std::fs::read_to_string(&path).with_context(|| {
         format!(
             "{} (status reads the runs/ that a plain `pgpe run` keeps; a curriculum keeps none)",
@@ -34,7 +35,7 @@ pub fn run(dir: &Path) -> Result<()> {
     let runs = RunStore::peek(dir, &cfg)?;
     let saved_at: Vec<SystemTime> = runs
         .iter()
-        .filter_map(|r| modified(&dir.join(RUNS_DIR), r.arm, r.history.run))
+        .filter_map(|r| modified(&runs_dir, r.arm, r.history.run))
         .collect();
     let (saved, total) = (runs.len(), cfg.runs * cfg.arms.len());
     let result = ExperimentResult::from_runs(cfg.labels(), runs);

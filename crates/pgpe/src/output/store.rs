@@ -229,12 +229,13 @@ impl RunStore {
     /// being written there), if any; `None` also when there is no store. Probes the lock
     /// with a shared lock for an instant.
     pub fn writer(out: &Path) -> Option<Writer> {
-        let path = out.join(RUNS_DIR).join(LOCK_FILE);
-        let file = File::open(&path).ok()?;
+        let mut file = File::open(out.join(RUNS_DIR).join(LOCK_FILE)).ok()?;
         if !matches!(file.try_lock_shared(), Err(TryLockError::WouldBlock)) {
             return None;
         }
-        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        let mut text = String::new();
+        // unreadable text: a writer without pid and start
+        let _ = std::io::Read::read_to_string(&mut file, &mut text);
         let mut words = text.split_whitespace();
         let pid = words.next().and_then(|w| w.parse().ok());
         let since = words
