@@ -19,6 +19,17 @@ fn status_counts_the_saved_runs_and_draws_their_curves() {
         out.starts_with("smoke: 6 of 6 runs saved, finished\n"),
         "{out}"
     );
+    // the arms paired by run: three pairs, ahead + behind ≤ 3, a p-value in (0, 1]
+    let line = out
+        .lines()
+        .skip_while(|l| !l.starts_with("PGPE (SyS) against each arm, run by run"))
+        .nth(2)
+        .unwrap_or_else(|| panic!("no paired table in {out}"));
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(cells[..4], ["PGPE", "(no", "SyS)", "3"], "{line}");
+    let (ahead, behind): (u32, u32) = (cells[4].parse().unwrap(), cells[5].parse().unwrap());
+    let p: f64 = cells[7].parse().unwrap();
+    assert!(ahead + behind <= 3 && p > 0.0 && p <= 1.0, "{line}");
     assert_eq!(
         std::fs::read_to_string(dir.join("partial/curves.csv")).unwrap(),
         std::fs::read_to_string(dir.join("curves.csv")).unwrap()
@@ -36,6 +47,10 @@ fn status_counts_the_saved_runs_and_draws_their_curves() {
     let out = ok(&pgpe(&["status", d]));
     assert!(out.contains("2 of 6 runs saved, stopped"), "{out}");
     assert!(out.contains("--resume"), "{out}");
+    assert!(
+        !out.contains("against each arm"),
+        "no pairs, yet a table: {out}"
+    );
     let row = |label: &str| {
         out.lines()
             .find(|l| l.starts_with(label))
@@ -73,11 +88,27 @@ fn a_folder_being_written_is_reported_and_not_written_twice() {
         - 600;
     lock.set_len(0).unwrap();
     writeln!(lock, "4242 {start}").unwrap();
+    // it saved a run every two minutes, the last 20 s ago
+    let now = std::time::SystemTime::now();
+    for (k, name) in ["a0-r0", "a0-r1", "a0-r2", "a1-r0", "a1-r2"]
+        .iter()
+        .enumerate()
+    {
+        let file = std::fs::File::options()
+            .write(true)
+            .open(dir.join("runs").join(format!("{name}.json")))
+            .unwrap();
+        let ago = std::time::Duration::from_secs(500 - 120 * k as u64);
+        file.set_modified(now - ago).unwrap();
+    }
     let d = dir.to_str().unwrap();
     let out = ok(&pgpe(&["status", d]));
     assert!(out.contains("5 of 6 runs saved, running\n"), "{out}");
     assert!(
-        out.contains("process 4242 has saved 5 runs in 10 min; about 2 min to go"),
+        out.contains(
+            "last run saved 20 s ago\nprocess 4242 has saved 5 runs in 10 min; \
+             about 2 min to go at the recent pace (a run every 2 min)\n"
+        ),
         "{out}"
     );
     let lock_path = dir.join("runs/.lock").display().to_string();

@@ -40,3 +40,33 @@ pub fn with_threads<T: Send>(
         }
     }
 }
+
+/// Prints the first arm against each other arm, run by run at the last grid point
+/// ([`pgpe::experiment::ExperimentResult::paired`]), with differences to `digits`
+/// decimals; nothing when no two arms share a finished run.
+pub fn print_paired(paired: &[pgpe::experiment::Paired], digits: usize) {
+    let Some(first) = paired.iter().find(|p| p.pairs > 0) else {
+        return;
+    };
+    println!(
+        "{} against each arm, run by run (same seeds) at the last point:",
+        first.label
+    );
+    println!(
+        "{:<28} {:>7} {:>7} {:>7} {:>12} {:>10}",
+        "vs", "pairs", "ahead", "behind", "mean diff", "p (W)"
+    );
+    for p in paired.iter().filter(|p| p.pairs > 0) {
+        let diff = p.mean_difference.unwrap_or(f64::NAN);
+        // three decimals, or two significant digits below 0.001
+        let pv = if p.p_value >= 1e-3 {
+            format!("{:.3}", p.p_value)
+        } else {
+            format!("{:.1e}", p.p_value)
+        };
+        println!(
+            "{:<28} {:>7} {:>7} {:>7} {diff:>12.digits$} {pv:>10}",
+            p.against, p.pairs, p.ahead, p.behind
+        );
+    }
+}

@@ -179,6 +179,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                         s.auc
                     );
                 }
+                super::print_paired(&result.paired(), 2);
             }
             Ok(())
         }

@@ -1,9 +1,10 @@
 //! `pgpe status DIR`: how far the experiment in an output folder has got, also while
 //! `pgpe run` is still writing it. Prints the runs saved per arm in `DIR/runs/` with
 //! each arm's final mean ± ½ std over them, says whether a process is writing the folder
-//! (with its pace and the time left at that pace), and draws the curves of the saved runs
-//! to `DIR/partial/` (curves.csv, curves.svg, curves.png; legends give each arm's number
-//! of runs). Reads only; takes no lock.
+//! (with its pace and the time left at that pace), compares the first arm with each
+//! other run by run over the runs both saved (Wilcoxon signed-rank), and draws the curves
+//! of the saved runs to `DIR/partial/` (curves.csv, curves.svg, curves.png; legends give
+//! each arm's number of runs). Reads only; takes no lock.
 
 use std::path::Path;
 use std::time::{Duration, SystemTime};
@@ -60,18 +61,19 @@ pub fn run(dir: &Path) -> Result<()> {
         match since {
             Some(since) => {
                 let new = saved_at.iter().filter(|&&t| t >= since).count();
-                let (running, left) = (ago(since), total - saved);
                 let runs = if new == 1 { "run" } else { "runs" };
-                print!(
-                    "{pid} has saved {new} {runs} in {}",
-                    short_duration(running)
-                );
-                match remaining(left, new, running) {
-                    Some(eta) => println!("; about {} to go at that pace", short_duration(eta)),
-                    None => println!(),
-                }
+                let running = short_duration(ago(since));
+                print!("{pid} has saved {new} {runs} in {running}");
             }
-            None => println!("{pid} is writing it"),
+            None => print!("{pid} is writing it"),
+        }
+        match pace(&saved_at) {
+            Some(every) => println!(
+                "; about {} to go at the recent pace (a run every {})",
+                short_duration(every.mul_f64((total - saved) as f64)),
+                short_duration(every)
+            ),
+            None => println!(),
         }
     }
     println!(
@@ -96,6 +98,7 @@ pub fn run(dir: &Path) -> Result<()> {
             s.auc
         );
     }
+    super::print_paired(&result.paired(), 3);
 
     let out = dir.join(PARTIAL_DIR);
     std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
@@ -122,10 +125,25 @@ fn modified(runs: &Path, arm: usize, run: usize) -> Option<SystemTime> {
         .ok()
 }
 
-/// The time `left` more runs take when `done` runs took `took` (`None` before the first).
-fn remaining(left: usize, done: usize, took: Duration) -> Option<Duration> {
-    (done > 0).then(|| took.mul_f64(left as f64 / done as f64))
+/// The recent time per run from the times runs were saved: the mean interval between
+/// consecutive saves over the last [`PACE_RUNS`] saves, without intervals longer than five
+/// times their median (stops between sessions). `None` before two saves.
+fn pace(saved_at: &[SystemTime]) -> Option<Duration> {
+    let mut times = saved_at.to_vec();
+    times.sort();
+    let recent = &times[times.len().saturating_sub(PACE_RUNS + 1)..];
+    let mut gaps: Vec<Duration> = recent
+        .windows(2)
+        .map(|w| w[1].duration_since(w[0]).unwrap_or_default())
+        .collect();
+    gaps.sort();
+    let median = *gaps.get(gaps.len() / 2)?;
+    let kept: Vec<Duration> = gaps.into_iter().filter(|&g| g <= 5 * median).collect();
+    Some(kept.iter().sum::<Duration>() / kept.len() as u32)
 }
+
+/// How many of the last saves [`pace`] looks at.
+const PACE_RUNS: usize = 30;
 
 /// `d` as `"42 s"`, `"17 min"` or `"3 h 05 min"` (whole units, rounded down).
 fn short_duration(d: Duration) -> String {
@@ -150,10 +168,25 @@ mod tests {
     }
 
     #[test]
-    fn the_pace_so_far_gives_the_time_left() {
+    fn the_pace_is_the_recent_mean_interval_without_stops() {
         let s = Duration::from_secs;
-        assert_eq!(remaining(10, 4, s(600)), Some(s(1500)));
-        assert_eq!(remaining(0, 4, s(600)), Some(s(0)));
-        assert_eq!(remaining(10, 0, s(600)), None);
+        let at = |secs: &[u64]| -> Vec<SystemTime> {
+            secs.iter()
+                .map(|&t| SystemTime::UNIX_EPOCH + s(t))
+                .collect()
+        };
+        assert_eq!(pace(&at(&[])), None);
+        assert_eq!(pace(&at(&[100])), None);
+        // saved out of order; intervals 60, 120, 60: mean 80
+        assert_eq!(pace(&at(&[340, 100, 160, 280])), Some(s(80)));
+        // a 2000 s stop between sessions (more than 5 × the median 60) is left out
+        assert_eq!(
+            pace(&at(&[0, 60, 120, 2120, 2180, 2270])),
+            Some(Duration::from_millis(67_500))
+        );
+        // only the last 30 intervals count: 40 intervals of 600 s, then 30 of 10 s
+        let mut slow: Vec<u64> = (0..=40).map(|k| 600 * k).collect();
+        slow.extend((1..=30).map(|k| 24_000 + 10 * k));
+        assert_eq!(pace(&at(&slow)), Some(s(10)));
     }
 }

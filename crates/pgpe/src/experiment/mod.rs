@@ -20,8 +20,12 @@
 //! ```
 
 mod curve;
+mod paired;
 
 pub use curve::{ArmSummary, Curve};
+#[cfg(test)]
+pub(crate) use paired::normal_cdf; // the noise tests check Φ⁻¹ against it
+pub use paired::{EXACT_MAX, Paired, signed_rank_p};
 
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};

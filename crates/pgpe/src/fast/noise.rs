@@ -295,27 +295,7 @@ impl NoiseStream {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Φ(z) in f64 (erfc of Numerical Recipes, fractional error < 1.2·10⁻⁷).
-    fn phi(z: f64) -> f64 {
-        let x = z / std::f64::consts::SQRT_2;
-        let t = 1.0 / (1.0 + 0.5 * x.abs());
-        let poly = -x * x - 1.265_512_23
-            + t * (1.000_023_68
-                + t * (0.374_091_96
-                    + t * (0.096_784_18
-                        + t * (-0.186_288_06
-                            + t * (0.278_868_07
-                                + t * (-1.135_203_98
-                                    + t * (1.488_515_87
-                                        + t * (-0.822_152_23 + t * 0.170_872_77))))))));
-        let erfc = t * poly.exp();
-        if x >= 0.0 {
-            1.0 - 0.5 * erfc
-        } else {
-            0.5 * erfc
-        }
-    }
+    use crate::experiment::normal_cdf as phi;
 
     #[test]
     fn every_instruction_set_gives_the_same_bits() {

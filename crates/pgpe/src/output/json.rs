@@ -1,12 +1,13 @@
-//! `summary.json`: the experiment's name, resolved config, seeds, per-arm results and the
-//! error that stopped it, if any. Non-finite numbers are written as `null`.
+//! `summary.json`: the experiment's name, resolved config, seeds, per-arm results, the
+//! first arm against each other run by run (Wilcoxon signed-rank) and the error that
+//! stopped it, if any. Non-finite numbers are written as `null`.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::write_file;
-use crate::experiment::{ExperimentConfig, ExperimentResult};
+use crate::experiment::{ExperimentConfig, ExperimentResult, Paired};
 use crate::rng::{Stream, derive_seed};
 use crate::{Error, Result};
 
@@ -45,6 +46,8 @@ pub struct Summary<'a, E> {
     pub run_seeds: Vec<u64>,
     /// One entry per arm, in config order.
     pub arms: Vec<SummaryArm>,
+    /// The first arm against each other arm, run by run ([`ExperimentResult::paired`]).
+    pub paired: Vec<Paired>,
     /// The message of the error that stopped the experiment, if any.
     pub error: Option<String>,
 }
@@ -87,6 +90,7 @@ impl<'a, E> Summary<'a, E> {
                 .map(|r| derive_seed(cfg.seed, Stream::Run, r as u64))
                 .collect(),
             arms,
+            paired: result.paired(),
             error: failure.map(|e| e.to_string()),
         }
     }
@@ -113,6 +117,17 @@ mod tests {
     use crate::output::tests::sample;
     use serde_json::{Value, json};
 
+    /// The keys of `summary.json`, in order.
+    const KEYS: [&str; 7] = [
+        "name",
+        "config",
+        "seed",
+        "run_seeds",
+        "arms",
+        "paired",
+        "error",
+    ];
+
     fn read(path: &Path) -> Value {
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
     }
@@ -125,7 +140,7 @@ mod tests {
         write_summary_json(&path, &cfg, &result, None).unwrap();
         let v = read(&path);
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(|k| k.as_str()).collect();
-        for k in ["name", "config", "seed", "run_seeds", "arms", "error"] {
+        for k in KEYS {
             assert!(keys.contains(&k), "missing {k} in {keys:?}");
         }
         assert_eq!(v["name"], "sample");
@@ -148,6 +163,18 @@ mod tests {
             // best_return of run k of arm i is −0.5 + 2i + k; the best run is k = 1.
             assert_eq!(arm["best_return"].as_f64().unwrap(), 0.5 + 2.0 * i as f64);
         }
+        // both runs of "a" end 2 below those of "b" (final value −1/3 + 2·arm + run)
+        let paired = v["paired"].as_array().unwrap();
+        assert_eq!(paired.len(), 1);
+        assert_eq!(paired[0]["label"], "a");
+        assert_eq!(paired[0]["against"], result.labels[1].as_str());
+        assert_eq!(
+            (paired[0]["pairs"].as_u64(), paired[0]["behind"].as_u64()),
+            (Some(2), Some(2))
+        );
+        assert!((paired[0]["mean_difference"].as_f64().unwrap() + 2.0).abs() < 1e-12);
+        // two tied negative differences: P(W⁺ ≤ 0) = 1/4, two-sided 1/2
+        assert_eq!(paired[0]["p_value"].as_f64(), Some(0.5));
     }
 
     #[test]
@@ -207,7 +234,7 @@ mod tests {
         write_summary_json(&path, &cfg, &result, None).unwrap();
         let text = std::fs::read_to_string(&path).unwrap();
         let at = |key: &str| text.find(&format!("\n  \"{key}\": ")).unwrap();
-        let order = ["name", "config", "seed", "run_seeds", "arms", "error"].map(at);
+        let order = KEYS.map(at);
         assert!(order.is_sorted(), "keys out of order: {order:?}");
         assert_eq!(read(&path)["config"]["env"], json!([null, 1.5, null]));
     }

@@ -6,7 +6,7 @@
 //! |---|---|
 //! | `curves.csv` | `arm,episode,mean,std,runs`: one row per arm × grid point |
 //! | `runs.csv` | `arm,run,seed,episode,value`: one row per arm × run × grid point |
-//! | `summary.json` | name, resolved config, seeds, per-arm final mean/std, AUC, best return, error |
+//! | `summary.json` | name, resolved config, seeds, per-arm final mean/std, AUC, best return, the first arm against each other run by run, error |
 //! | `curves.svg`, `curves.png` | mean ± ½ std per arm, the paper's figure style (feature `plot`) |
 //!
 //! Floats are written with Rust's `{}` (the shortest representation that reads back bit
@@ -35,7 +35,9 @@ pub use csv::{read_curves, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
-pub use store::{EXPERIMENT_JSON, LOCK_FILE, RUNS_DIR, RunStore, Writer, run_file_name};
+pub use store::{
+    EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer, run_file_name,
+};
 
 /// File name of the aggregated curves.
 pub const CURVES_CSV: &str = "curves.csv";

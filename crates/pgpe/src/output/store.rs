@@ -6,15 +6,15 @@
 //! |---|---|
 //! | `experiment.json` | the resolved config the runs belong to (as `summary.json`'s `config`) |
 //! | `a{arm}-r{run}.json` | one finished run: `{"label", "arm", "run", "history"}`, `history` a [`RunHistory`] |
-//!
 //! | `.lock` | `PID START` (the writer's process id, its start in Unix seconds); locked (advisory, released when the process ends) while a [`RunStore`] writes |
 //!
 //! `arm` is the arm's index in the config (`label` its label), `run` the run index, both
 //! from 0. Only one process at a time can write a store: a second `create` or `open` of
-//! a locked folder fails at once, naming `.lock` ([`RunStore::peek`] reads without the
-//! lock, to watch a running experiment). Every file is written to a hidden temporary file beside it (`.NAME.tmp`),
-//! flushed and renamed into place, so a kill mid-write leaves the old file or none,
-//! never half of one. Histories read back bit for bit (serde_json with
+//! a locked folder fails after [`LOCK_PATIENCE`], naming `.lock` ([`RunStore::peek`]
+//! reads without the lock, to watch a running experiment; [`RunStore::writer`] holds a
+//! shared lock for an instant, which the patience outlasts). Every file is written to a
+//! hidden temporary file beside it (`.NAME.tmp`), flushed and renamed into place, so a
+//! kill mid-write leaves the old file or none, never half of one. Histories read back bit for bit (serde_json with
 //! `float_roundtrip`; non-finite values as `"NaN"`, `"inf"`, `"-inf"`).
 
 use std::fs::{File, TryLockError};
@@ -68,8 +68,12 @@ pub struct Writer {
     pub since: Option<SystemTime>,
 }
 
-/// Takes the lock of the store folder `dir` (creating `dir/.lock`), without waiting, and
-/// writes `PID START` into it.
+/// How long [`RunStore::create`] and [`RunStore::open`] try to take a held lock before
+/// they give up: long enough for [`RunStore::writer`]'s probe, short for a person.
+pub const LOCK_PATIENCE: Duration = Duration::from_millis(500);
+
+/// Takes the lock of the store folder `dir` (creating `dir/.lock`), trying again for up
+/// to [`LOCK_PATIENCE`] while it is held, and writes `PID START` into it.
 ///
 /// Errors: [`Error::Io`] naming `.lock`, of kind `WouldBlock` when another process (or
 /// another [`RunStore`] of this one) holds it.
@@ -81,7 +85,16 @@ fn lock(dir: &Path) -> Result<Arc<File>> {
         .write(true)
         .open(&path)
         .map_err(|e| Error::io(&path, e))?;
-    match file.try_lock() {
+    let step = LOCK_PATIENCE / 25;
+    let mut taken = file.try_lock();
+    for _ in 0..25 {
+        if !matches!(taken, Err(TryLockError::WouldBlock)) {
+            break;
+        }
+        std::thread::sleep(step);
+        taken = file.try_lock();
+    }
+    match taken {
         Ok(()) => {
             let start = SystemTime::now()
                 .duration_since(SystemTime::UNIX_EPOCH)
@@ -521,6 +534,24 @@ mod tests {
         assert_eq!(runs.len(), 1);
         assert!(RunStore::writer(tmp.path()).is_some());
         assert_eq!(RunStore::writer(&tmp.path().join("elsewhere")), None);
+    }
+
+    #[test]
+    fn a_writer_probe_does_not_turn_a_writer_away() {
+        let (cfg, _) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        drop(RunStore::create(tmp.path(), &cfg).unwrap());
+        // another process probes the lock (as `RunStore::writer` does) and lets go soon
+        let lock = tmp.path().join(RUNS_DIR).join(LOCK_FILE);
+        let probe = File::open(&lock).unwrap();
+        probe.try_lock_shared().unwrap();
+        let holder = std::thread::spawn(move || {
+            std::thread::sleep(LOCK_PATIENCE / 10);
+            drop(probe);
+        });
+        let (_store, runs) = RunStore::open(tmp.path(), &cfg).unwrap();
+        assert!(runs.is_empty());
+        holder.join().unwrap();
     }
 
     #[test]
