@@ -39,6 +39,21 @@ fn smoke_experiment_writes_every_output() {
     }
     assert_eq!(summary["run_seeds"].as_array().unwrap().len(), 3);
     assert_eq!(summary["config"]["env"]["kind"], "cartpole");
+    let paired = &summary["paired"][0];
+    assert_eq!(
+        (&paired["against"], &paired["pairs"]),
+        (&"PGPE (no SyS)".into(), &3.into())
+    );
+
+    // without --quiet the same run prints the table and the arms paired by run
+    let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap()]);
+    let printed = ok(&o);
+    for line in [
+        "PGPE (SyS) against each arm, run by run",
+        "PGPE (no SyS)    ",
+    ] {
+        assert!(printed.contains(line), "{line:?} not in {printed}");
+    }
 
     // pgpe plot re-draws from the CSV
     std::fs::remove_file(out.join("curves.png")).unwrap();
