@@ -1,5 +1,5 @@
 //! `pgpe`: run the paper's experiments, train one controller, list the defaults, re-plot,
-//! watch a long experiment, draw a learned controller.
+//! watch a long experiment, compare arms run by run, draw a learned controller.
 //!
 //! The binary holds no logic of its own: it parses arguments, loads files with one-line
 //! errors and calls the `pgpe` library. Every error prints one line on stderr and exits
@@ -35,11 +35,15 @@ enum Command {
         dir: PathBuf,
     },
     /// How far an experiment folder is (also while it runs): runs saved per arm, final
-    /// means so far, and the curves of the saved runs in DIR/partial/.
+    /// means so far, the arms paired by run, and the curves of the saved runs in
+    /// DIR/partial/.
     Status {
         /// An output folder of `pgpe run` (finished, stopped or still running).
         dir: PathBuf,
     },
+    /// One arm against each other arm of a finished experiment, run by run (Wilcoxon
+    /// signed-rank), from DIR/runs.csv.
+    Compare(cmd::compare::CompareArgs),
     /// Replay a saved controller (`train --save`, `best_*.json`) and draw it: GIF + PNG strip.
     Render(cmd::render::RenderArgs),
     /// Benchmarks: the fast optimiser's ask + tell, environment steps per second.
@@ -96,6 +100,7 @@ fn main() -> ExitCode {
         Command::List => cmd::list::run(),
         Command::Plot { dir } => cmd::plot::run(&dir),
         Command::Status { dir } => cmd::status::run(&dir),
+        Command::Compare(args) => cmd::compare::run(args),
         Command::Render(args) => cmd::render::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     };

@@ -1,6 +1,7 @@
 //! One module per subcommand, and `curriculum`, the curriculum side of `run`.
 
 pub mod bench;
+pub mod compare;
 pub mod curriculum;
 pub mod list;
 pub mod plot;
@@ -41,15 +42,15 @@ pub fn with_threads<T: Send>(
     }
 }
 
-/// Prints the first arm against each other arm, run by run at the last grid point
-/// ([`pgpe::experiment::ExperimentResult::paired`]), with differences to `digits`
+/// Prints one arm against each other arm, run by run at the grid point described by `at`
+/// ([`pgpe::experiment::ExperimentResult::paired_at`]), with differences to `digits`
 /// decimals; nothing when no two arms share a finished run.
-pub fn print_paired(paired: &[pgpe::experiment::Paired], digits: usize) {
+pub fn print_paired(paired: &[pgpe::experiment::Paired], at: &str, digits: usize) {
     let Some(first) = paired.iter().find(|p| p.pairs > 0) else {
         return;
     };
     println!(
-        "{} against each arm, run by run (same seeds) at the last point:",
+        "{} against each arm, run by run (same seeds) at {at}:",
         first.label
     );
     println!(

@@ -179,7 +179,7 @@ pub fn run(args: RunArgs) -> Result<()> {
                         s.auc
                     );
                 }
-                super::print_paired(&result.paired(), 2);
+                super::print_paired(&result.paired(), "the last point", 2);
             }
             Ok(())
         }

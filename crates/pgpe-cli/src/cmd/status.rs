@@ -98,7 +98,7 @@ pub fn run(dir: &Path) -> Result<()> {
             s.auc
         );
     }
-    super::print_paired(&result.paired(), 3);
+    super::print_paired(&result.paired(), "the last point", 3);
 
     let out = dir.join(PARTIAL_DIR);
     std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;

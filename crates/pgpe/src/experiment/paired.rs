@@ -1,8 +1,9 @@
 //! Paired comparison of arms, run by run.
 //!
 //! Run r of every arm starts from the same seed (`derive_seed(seed, Run, r)`: the same
-//! initial parameters and the same episode seeds), so the arms' final values pair up by run
-//! and their differences d_r = x_r(first arm) − x_r(other arm) can be tested directly. The
+//! initial parameters and the same episode seeds), so the arms' curve values at one grid
+//! point pair up by run and their differences d_r = x_r(reference arm) − x_r(other arm)
+//! can be tested directly. The
 //! paper plots mean ± ½ std only; the pairing is ours.
 //!
 //! The test is Wilcoxon's signed-rank test, two-sided and exact: zero differences are
@@ -21,46 +22,63 @@
 use serde::{Deserialize, Serialize};
 
 use super::ExperimentResult;
+use crate::train::RunHistory;
 
 /// The largest number of non-zero differences whose p-value is counted exactly.
 pub const EXACT_MAX: usize = 300;
 
-/// The first arm against one other, over the runs both finished, at the last grid point.
+/// One arm against another, over the runs both finished, at one grid point.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Paired {
-    /// The first arm's label (the reference).
+    /// The reference arm's label.
     pub label: String,
     /// The other arm's label.
     pub against: String,
-    /// Runs that both arms finished.
+    /// Runs that both arms finished (and that reach the grid point).
     pub pairs: usize,
-    /// Pairs in which the first arm ended higher.
+    /// Pairs in which the reference arm ended higher.
     pub ahead: usize,
     /// Pairs in which it ended lower.
     pub behind: usize,
-    /// Mean over pairs of (first arm − other arm); `None` (JSON `null`) without pairs.
+    /// Mean over pairs of (reference arm − other arm); `None` (JSON `null`) without pairs.
     pub mean_difference: Option<f64>,
     /// Two-sided p-value of Wilcoxon's signed-rank test (1 without non-zero differences).
     pub p_value: f64,
 }
 
 impl ExperimentResult {
-    /// The first arm against each other arm, in config order (empty with one arm).
+    /// The first arm against each other arm at the last grid point, in config order
+    /// (empty with one arm).
     pub fn paired(&self) -> Vec<Paired> {
-        let last = |arm: usize| {
+        self.paired_at(0, None)
+    }
+
+    /// Arm `reference` against each other arm, in config order, at the first grid point
+    /// at or after `episode` (the last one when `None`); a run whose curve ends before it
+    /// is left out. Empty when `reference` is not an arm.
+    pub fn paired_at(&self, reference: usize, episode: Option<u64>) -> Vec<Paired> {
+        let at = |h: &RunHistory| match episode {
+            None => h.values.last().copied(),
+            Some(e) => h.grid.iter().position(|&g| g >= e).map(|i| h.values[i]),
+        };
+        let values = |arm: usize| {
             let mut v: Vec<(usize, f64)> = self
                 .runs
                 .iter()
                 .filter(|r| r.arm == arm)
-                .filter_map(|r| Some((r.history.run, *r.history.values.last()?)))
+                .filter_map(|r| Some((r.history.run, at(&r.history)?)))
                 .collect();
             v.sort_by_key(|&(run, _)| run);
             v
         };
-        let first = last(0);
-        (1..self.labels.len())
+        let Some(label) = self.labels.get(reference) else {
+            return Vec::new();
+        };
+        let first = values(reference);
+        (0..self.labels.len())
+            .filter(|&arm| arm != reference)
             .map(|arm| {
-                let other = last(arm);
+                let other = values(arm);
                 let diffs: Vec<f64> = first
                     .iter()
                     .filter_map(|&(run, a)| {
@@ -70,7 +88,7 @@ impl ExperimentResult {
                     .collect();
                 let n = diffs.len();
                 Paired {
-                    label: self.labels[0].clone(),
+                    label: label.clone(),
                     against: self.labels[arm].clone(),
                     pairs: n,
                     ahead: diffs.iter().filter(|&&d| d > 0.0).count(),
@@ -175,7 +193,6 @@ fn erfc(x: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::experiment::{Curve, RunResult};
-    use crate::train::RunHistory;
 
     fn close(a: f64, b: f64) {
         assert!((a - b).abs() < 1e-12, "{a} vs {b}");
@@ -286,5 +303,16 @@ mod tests {
         assert_eq!((p[1].pairs, p[1].ahead, p[1].behind), (0, 0, 0));
         assert_eq!(p[1].mean_difference, None);
         close(p[1].p_value, 1.0);
+        // "b" as the reference, at episode 5 (the first point, 0 for every run): all ties
+        let p = result.paired_at(1, Some(5));
+        assert_eq!((p[0].label.as_str(), p[0].against.as_str()), ("b", "a"));
+        assert_eq!((p[0].pairs, p[0].ahead, p[0].behind), (3, 0, 0));
+        close(p[0].p_value, 1.0);
+        // at episode 20 (the last point) as at the end, reversed; past it no run counts
+        let p = result.paired_at(1, Some(20));
+        assert_eq!((p[0].ahead, p[0].behind), (1, 2));
+        close(p[0].mean_difference.unwrap(), -4.0 / 3.0);
+        assert_eq!(result.paired_at(1, Some(21))[0].pairs, 0);
+        assert!(result.paired_at(3, None).is_empty());
     }
 }

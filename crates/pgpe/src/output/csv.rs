@@ -1,4 +1,4 @@
-//! `curves.csv` and `runs.csv`: writing, and reading `curves.csv` back.
+//! `curves.csv` and `runs.csv`: writing, and reading both back.
 //!
 //! The dialect is RFC 4180 with `\n` line ends: a field is quoted only when it contains a
 //! comma, a quote or a line break, and quotes inside are doubled. Floats use Rust's `{}`
@@ -11,7 +11,8 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use super::write_file;
-use crate::experiment::{Curve, RunResult};
+use crate::experiment::{Curve, ExperimentResult, RunResult};
+use crate::train::RunHistory;
 use crate::{Error, Result};
 
 /// Header line of `curves.csv`.
@@ -83,23 +84,27 @@ pub fn read_curves(path: &Path) -> Result<Vec<Curve>> {
     })
 }
 
+/// The records of a CSV text after its header line, which must be `header`.
+fn records_after<'a>(text: &'a str, header: &[&str]) -> std::result::Result<Records<'a>, String> {
+    let mut records = Records::new(text);
+    let (_, found) = records
+        .next()
+        .transpose()?
+        .ok_or_else(|| format!("line 1: empty file, expected header `{}`", header.join(",")))?;
+    if found != header {
+        return Err(format!(
+            "line 1: expected header `{}`, found {:?}",
+            header.join(","),
+            found.join(",")
+        ));
+    }
+    Ok(records)
+}
+
 /// Parses the text of a `curves.csv`; the error is a one-line message with the line
 /// number.
 pub(crate) fn parse_curves(text: &str) -> std::result::Result<Vec<Curve>, String> {
-    let mut records = Records::new(text);
-    let (_, header) = records.next().transpose()?.ok_or_else(|| {
-        format!(
-            "line 1: empty file, expected header `{}`",
-            CURVES_HEADER.join(",")
-        )
-    })?;
-    if header != CURVES_HEADER {
-        return Err(format!(
-            "line 1: expected header `{}`, found {:?}",
-            CURVES_HEADER.join(","),
-            header.join(",")
-        ));
-    }
+    let records = records_after(text, &CURVES_HEADER)?;
     let mut curves: Vec<Curve> = Vec::new();
     let mut index: HashMap<String, usize> = HashMap::new();
     for record in records {
@@ -148,6 +153,78 @@ pub(crate) fn parse_curves(text: &str) -> std::result::Result<Vec<Curve>, String
     Ok(curves)
 }
 
+/// Reads a `runs.csv` back as the experiment it holds: arms in order of first
+/// appearance, each run's curve bit for bit. The file keeps only the curves, so each
+/// run's `best_return` is NaN, its `episodes` the last grid point and its `final_center`
+/// empty. Malformed files give [`Error::Parse`] whose message starts with the line number.
+pub fn read_runs(path: &Path) -> Result<ExperimentResult> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    parse_runs(&text).map_err(|message| Error::Parse {
+        path: path.to_path_buf(),
+        message,
+    })
+}
+
+/// Parses the text of a `runs.csv`; the error is a one-line message with the line number.
+fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
+    let mut labels: Vec<String> = Vec::new();
+    let mut runs: Vec<RunResult> = Vec::new();
+    let mut index: HashMap<(usize, usize), usize> = HashMap::new();
+    for record in records_after(text, &RUNS_HEADER)? {
+        let (line, fields) = record?;
+        let [label, run, seed, episode, value]: [String; 5] =
+            fields.try_into().map_err(|f: Vec<String>| {
+                format!("line {line}: expected 5 fields, found {}", f.len())
+            })?;
+        let run: usize = parse_field(line, "run", &run)?;
+        let seed: u64 = parse_field(line, "seed", &seed)?;
+        let episode: u64 = parse_field(line, "episode", &episode)?;
+        let value: f64 = parse_field(line, "value", &value)?;
+        let arm = match labels.iter().position(|l| *l == label) {
+            Some(arm) => arm,
+            None => {
+                labels.push(label);
+                labels.len() - 1
+            }
+        };
+        let i = *index.entry((arm, run)).or_insert_with(|| {
+            runs.push(RunResult {
+                arm,
+                history: RunHistory {
+                    run,
+                    seed,
+                    grid: Vec::new(),
+                    values: Vec::new(),
+                    best_return: f64::NAN,
+                    episodes: 0,
+                    final_center: Vec::new(),
+                },
+            });
+            runs.len() - 1
+        });
+        let h = &mut runs[i].history;
+        if h.seed != seed {
+            return Err(format!(
+                "line {line}: run {run} of {:?} has seed {seed} here but {} earlier",
+                labels[arm], h.seed
+            ));
+        }
+        if let Some(&last) = h.grid.last()
+            && episode <= last
+        {
+            return Err(format!(
+                "line {line}: run {run} of {:?}: episode {episode} does not come after {last}",
+                labels[arm]
+            ));
+        }
+        h.grid.push(episode);
+        h.values.push(value);
+        h.episodes = episode;
+    }
+    runs.sort_by_key(|r| (r.arm, r.history.run));
+    Ok(ExperimentResult::from_runs(labels, runs))
+}
+
 /// Parses one field, naming the line and the column on failure.
 fn parse_field<T: std::str::FromStr>(
     line: usize,
@@ -155,7 +232,7 @@ fn parse_field<T: std::str::FromStr>(
     text: &str,
 ) -> std::result::Result<T, String> {
     text.parse().map_err(|_| {
-        let kind = if column == "episode" || column == "runs" {
+        let kind = if ["episode", "runs", "run", "seed"].contains(&column) {
             "integer"
         } else {
             "number"
@@ -456,7 +533,6 @@ mod tests {
 
     #[test]
     fn runs_rows_are_ordered() {
-        use crate::train::RunHistory;
         let run = |arm, run, seed| RunResult {
             arm,
             history: RunHistory {
@@ -478,5 +554,93 @@ mod tests {
              \"p,q\",1,4,10,-1.5\n\"p,q\",1,4,20,NaN\n\
              r,0,5,10,-1.5\nr,0,5,20,NaN\n"
         );
+    }
+
+    #[test]
+    fn runs_read_back_bit_for_bit() {
+        let run = |arm, run, values: Vec<f64>| RunResult {
+            arm,
+            history: RunHistory {
+                run,
+                seed: 1000 + run as u64,
+                grid: (1..=values.len() as u64).map(|k| 10 * k).collect(),
+                episodes: 10 * values.len() as u64,
+                values,
+                best_return: f64::NAN,
+                final_center: vec![],
+            },
+        };
+        let labels = vec!["with \"quotes\", commas".to_string(), "b".to_string()];
+        let runs = vec![
+            run(0, 0, vec![0.1 + 0.2, -1.0 / 3.0]),
+            run(0, 2, vec![5e-324, f64::INFINITY]),
+            run(1, 0, vec![f64::MAX, -0.0]),
+            run(1, 2, vec![1e-300, 7.0]),
+        ];
+        let back = parse_runs(&runs_text(&labels, &runs)).unwrap();
+        assert_eq!(back.labels, labels);
+        assert_eq!(back.runs.len(), runs.len());
+        for (a, b) in runs.iter().zip(&back.runs) {
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(
+                (a.arm, a.history.run, a.history.seed),
+                (b.arm, b.history.run, b.history.seed)
+            );
+            assert_eq!(
+                (&a.history.grid, a.history.episodes),
+                (&b.history.grid, b.history.episodes)
+            );
+            assert_eq!(bits(&a.history.values), bits(&b.history.values));
+            assert!(b.history.best_return.is_nan() && b.history.final_center.is_empty());
+        }
+        assert_eq!(back.curves[1].runs, 2);
+        assert_eq!(back.curves[1].mean[1], 3.5);
+        // rows of one run need not be contiguous, runs come back in (arm, run) order
+        let text = "arm,run,seed,episode,value\nb,1,7,10,1\na,0,6,10,2\nb,1,7,20,3\n";
+        let back = parse_runs(text).unwrap();
+        assert_eq!(back.labels, ["b", "a"]);
+        assert_eq!(back.runs[0].history.values, [1.0, 3.0]);
+    }
+
+    #[test]
+    fn malformed_runs_name_the_line() {
+        let h = "arm,run,seed,episode,value\n";
+        let cases = [
+            (
+                "arm,episode,mean,std,runs\n",
+                "line 1: expected header `arm,run,seed",
+            ),
+            (
+                &format!("{h}a,0,1,10\n") as &str,
+                "line 2: expected 5 fields, found 4",
+            ),
+            (
+                &format!("{h}a,-1,1,10,0\n"),
+                "line 2: run: invalid integer \"-1\"",
+            ),
+            (
+                &format!("{h}a,0,x,10,0\n"),
+                "line 2: seed: invalid integer \"x\"",
+            ),
+            (
+                &format!("{h}a,0,1,10,v\n"),
+                "line 2: value: invalid number \"v\"",
+            ),
+            (
+                &format!("{h}a,0,1,10,0\na,0,2,20,0\n"),
+                "line 3: run 0 of \"a\" has seed 2 here but 1 earlier",
+            ),
+            (
+                &format!("{h}a,0,1,20,0\na,0,1,10,0\n"),
+                "line 3: run 0 of \"a\": episode 10 does not come after 20",
+            ),
+        ];
+        for (text, want) in cases {
+            let err = parse_runs(text).unwrap_err();
+            assert!(
+                err.starts_with(want),
+                "{text:?}: got {err:?}, want {want:?}"
+            );
+        }
     }
 }

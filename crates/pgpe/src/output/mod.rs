@@ -31,7 +31,7 @@ use serde::Serialize;
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
 
-pub use csv::{read_curves, write_curves_csv, write_runs_csv};
+pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};

@@ -1,0 +1,62 @@
+//! `pgpe compare DIR [--reference LABEL] [--at EPISODE]`: one arm against each other arm
+//! of a finished experiment, run by run, from `DIR/runs.csv` (every `pgpe run` writes
+//! it, also the older folders that keep no `runs/`). Prints pairs, how often the
+//! reference ends ahead and behind, the mean difference and Wilcoxon's signed-rank p.
+
+use std::path::PathBuf;
+
+use anyhow::{Result, bail};
+use clap::Args;
+use pgpe::output::{RUNS_CSV, read_runs};
+
+/// `pgpe compare` arguments.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// An output folder of `pgpe run` (its runs.csv is read).
+    pub dir: PathBuf,
+    /// The arm the others are compared with, by label [default: the first arm].
+    #[arg(long)]
+    pub reference: Option<String>,
+    /// Compare at the first grid point at or after this episode [default: the last].
+    #[arg(long)]
+    pub at: Option<u64>,
+}
+
+/// Reads DIR/runs.csv and prints the paired table.
+pub fn run(args: CompareArgs) -> Result<()> {
+    let path = args.dir.join(RUNS_CSV);
+    let result = read_runs(&path)?;
+    if result.labels.len() < 2 {
+        bail!("{}: one arm only, nothing to compare", path.display());
+    }
+    let reference = match &args.reference {
+        None => 0,
+        Some(label) => match result.labels.iter().position(|l| l == label) {
+            Some(i) => i,
+            None => bail!(
+                "--reference: no arm {label:?} in {} (arms: {})",
+                path.display(),
+                result.labels.join(", ")
+            ),
+        },
+    };
+    let grid = &result.curves[reference].episodes;
+    let point = match args.at {
+        None => grid.last().copied(),
+        Some(e) => grid.iter().copied().find(|&g| g >= e),
+    };
+    let Some(point) = point else {
+        let last = grid.last().map_or("none".to_string(), |l| l.to_string());
+        bail!(
+            "--at: no grid point at or after episode {} in {} (the last is {last})",
+            args.at.unwrap_or(0),
+            path.display()
+        );
+    };
+    let runs: Vec<String> = result.curves.iter().map(|c| c.runs.to_string()).collect();
+    let arms = result.labels.len();
+    println!("{}: {arms} arms, runs {}", path.display(), runs.join("/"));
+    let paired = result.paired_at(reference, Some(point));
+    super::print_paired(&paired, &format!("episode {point}"), 3);
+    Ok(())
+}
