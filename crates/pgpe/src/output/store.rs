@@ -14,8 +14,9 @@
 //! reads without the lock, to watch a running experiment; [`RunStore::writer`] holds a
 //! shared lock for an instant, which the patience outlasts). Every file is written to a
 //! hidden temporary file beside it (`.NAME.tmp`), flushed and renamed into place, so a
-//! kill mid-write leaves the old file or none, never half of one. Histories read back bit for bit (serde_json with
-//! `float_roundtrip`; non-finite values as `"NaN"`, `"inf"`, `"-inf"`).
+//! kill mid-write leaves the old file or none, never half of one. Histories read back bit
+//! for bit (serde_json with `float_roundtrip`; non-finite values as `"NaN"`, `"inf"`,
+//! `"-inf"`).
 
 use std::fs::{File, TryLockError};
 use std::io::Write as _;
@@ -85,13 +86,13 @@ fn lock(dir: &Path) -> Result<Arc<File>> {
         .write(true)
         .open(&path)
         .map_err(|e| Error::io(&path, e))?;
-    let step = LOCK_PATIENCE / 25;
+    let tries = 25;
     let mut taken = file.try_lock();
-    for _ in 0..25 {
+    for _ in 0..tries {
         if !matches!(taken, Err(TryLockError::WouldBlock)) {
             break;
         }
-        std::thread::sleep(step);
+        std::thread::sleep(LOCK_PATIENCE / tries);
         taken = file.try_lock();
     }
     match taken {
