@@ -107,7 +107,7 @@ fn a_folder_being_written_is_reported_and_not_written_twice() {
     assert!(
         out.contains(
             "last run saved 20 s ago\nprocess 4242 has saved 5 runs in 10 min; \
-             about 2 min to go at the recent pace (a run every 2 min)\n"
+             about 2 min 00 s to go at the recent pace (a run every 2 min 00 s)\n"
         ),
         "{out}"
     );

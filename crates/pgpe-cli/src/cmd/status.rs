@@ -145,12 +145,14 @@ fn pace(saved_at: &[SystemTime]) -> Option<Duration> {
 /// How many of the last saves [`pace`] looks at.
 const PACE_RUNS: usize = 30;
 
-/// `d` as `"42 s"`, `"17 min"` or `"3 h 05 min"` (whole units, rounded down).
+/// `d` as `"42 s"`, `"1 min 56 s"` (under ten minutes), `"17 min"` or `"3 h 05 min"`
+/// (whole units, rounded down).
 fn short_duration(d: Duration) -> String {
     let secs = d.as_secs();
     match secs {
         0..60 => format!("{secs} s"),
-        60..3600 => format!("{} min", secs / 60),
+        60..600 => format!("{} min {:02} s", secs / 60, secs % 60),
+        600..3600 => format!("{} min", secs / 60),
         _ => format!("{} h {:02} min", secs / 3600, secs % 3600 / 60),
     }
 }
@@ -163,6 +165,7 @@ mod tests {
     fn durations_read_naturally() {
         let s = Duration::from_secs;
         assert_eq!(short_duration(s(42)), "42 s");
+        assert_eq!(short_duration(s(116)), "1 min 56 s");
         assert_eq!(short_duration(s(17 * 60 + 59)), "17 min");
         assert_eq!(short_duration(s(3 * 3600 + 5 * 60 + 1)), "3 h 05 min");
     }
