@@ -40,19 +40,19 @@ pub fn run(args: CompareArgs) -> Result<()> {
             ),
         },
     };
-    let grid = &result.curves[reference].episodes;
-    let point = match args.at {
-        None => grid.last().copied(),
-        Some(e) => grid.iter().copied().find(|&g| g >= e),
+    let curve = &result.curves[reference];
+    let i = match args.at {
+        None => curve.episodes.len() - 1,
+        Some(e) => match curve.index_at(e) {
+            Some(i) => i,
+            None => bail!(
+                "--at: no grid point at or after episode {e} in {} (the last is {})",
+                path.display(),
+                curve.episodes[curve.episodes.len() - 1]
+            ),
+        },
     };
-    let Some(point) = point else {
-        let last = grid.last().map_or("none".to_string(), |l| l.to_string());
-        bail!(
-            "--at: no grid point at or after episode {} in {} (the last is {last})",
-            args.at.unwrap_or(0),
-            path.display()
-        );
-    };
+    let point = curve.episodes[i];
     let runs: Vec<String> = result.curves.iter().map(|c| c.runs.to_string()).collect();
     let arms = result.labels.len();
     println!("{}: {arms} arms, runs {}", path.display(), runs.join("/"));

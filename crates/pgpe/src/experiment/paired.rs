@@ -3,8 +3,7 @@
 //! Run r of every arm starts from the same seed (`derive_seed(seed, Run, r)`: the same
 //! initial parameters and the same episode seeds), so the arms' curve values at one grid
 //! point pair up by run and their differences d_r = x_r(reference arm) − x_r(other arm)
-//! can be tested directly. The
-//! paper plots mean ± ½ std only; the pairing is ours.
+//! can be tested directly. The paper plots mean ± ½ std only; the pairing is ours.
 //!
 //! The test is Wilcoxon's signed-rank test, two-sided and exact: zero differences are
 //! dropped, tied |d_r| share the mean of their ranks, W⁺ is the sum of the ranks of the

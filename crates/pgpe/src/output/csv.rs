@@ -170,6 +170,8 @@ fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
     let mut labels: Vec<String> = Vec::new();
     let mut runs: Vec<RunResult> = Vec::new();
     let mut index: HashMap<(usize, usize), usize> = HashMap::new();
+    // the line of each run's last row, for errors found after the loop
+    let mut lines: HashMap<(usize, usize), usize> = HashMap::new();
     for record in records_after(text, &RUNS_HEADER)? {
         let (line, fields) = record?;
         let [label, run, seed, episode, value]: [String; 5] =
@@ -220,8 +222,24 @@ fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
         h.grid.push(episode);
         h.values.push(value);
         h.episodes = episode;
+        lines.insert((arm, run), line);
     }
     runs.sort_by_key(|r| (r.arm, r.history.run));
+    // an arm's curve is taken over its runs point by point: they must share one grid
+    for pair in runs.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        if a.arm == b.arm && a.history.grid != b.history.grid {
+            return Err(format!(
+                "line {}: run {} of {:?} has other episodes than run {} ({} points, not {})",
+                lines[&(b.arm, b.history.run)],
+                b.history.run,
+                labels[b.arm],
+                a.history.run,
+                b.history.grid.len(),
+                a.history.grid.len()
+            ));
+        }
+    }
     Ok(ExperimentResult::from_runs(labels, runs))
 }
 
@@ -633,6 +651,14 @@ mod tests {
             (
                 &format!("{h}a,0,1,20,0\na,0,1,10,0\n"),
                 "line 3: run 0 of \"a\": episode 10 does not come after 20",
+            ),
+            (
+                &format!("{h}a,0,1,10,0\na,0,1,20,0\na,1,2,10,0\n"),
+                "line 4: run 1 of \"a\" has other episodes than run 0 (1 points, not 2)",
+            ),
+            (
+                &format!("{h}a,0,1,10,0\na,1,2,10,0\na,1,2,20,0\nb,0,1,10,0\n"),
+                "line 4: run 1 of \"a\" has other episodes than run 0 (2 points, not 1)",
             ),
         ];
         for (text, want) in cases {
