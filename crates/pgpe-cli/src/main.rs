@@ -1,5 +1,6 @@
 //! `pgpe`: run the paper's experiments, train one controller, list the defaults, re-plot,
-//! watch a long experiment, compare arms run by run, draw a learned controller.
+//! watch a long experiment, compare arms run by run, draw a learned controller and
+//! evaluate it on fresh episodes.
 //!
 //! The binary holds no logic of its own: it parses arguments, loads files with one-line
 //! errors and calls the `pgpe` library. Every error prints one line on stderr and exits
@@ -46,6 +47,9 @@ enum Command {
     Compare(cmd::compare::CompareArgs),
     /// Replay a saved controller (`train --save`, `best_*.json`) and draw it: GIF + PNG strip.
     Render(cmd::render::RenderArgs),
+    /// Play a saved controller without exploration on many fresh episodes: the returns'
+    /// mean, std, min, median, max (and the grasping success rate).
+    Eval(cmd::eval::EvalArgs),
     /// Benchmarks: the fast optimiser's ask + tell, environment steps per second.
     Bench(cmd::bench::BenchArgs),
 }
@@ -102,6 +106,7 @@ fn main() -> ExitCode {
         Command::Status { dir } => cmd::status::run(&dir),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Render(args) => cmd::render::run(args),
+        Command::Eval(args) => cmd::eval::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     };
     match result {

@@ -22,6 +22,7 @@
 //! through the four phases, with success rates after each.
 //!
 //! [`render`] draws a learned controller's episode (GIF and PNG strip).
+//! [`evaluate`] plays it on many fresh episodes (returns, and grasping success rates).
 //!
 //! [`testing`] holds the conformance checks every environment passes.
 //!
@@ -53,6 +54,7 @@ pub mod cartpole;
 pub mod config;
 #[cfg(feature = "rigid")]
 pub mod curriculum;
+pub mod evaluate;
 pub mod flexcube;
 pub mod render;
 #[cfg(feature = "rigid")]

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod compare;
 pub mod curriculum;
+pub mod eval;
 pub mod list;
 pub mod plot;
 pub mod render;

@@ -22,7 +22,7 @@
 mod curve;
 mod paired;
 
-pub use curve::{ArmSummary, Curve};
+pub use curve::{ArmSummary, Curve, mean_std};
 #[cfg(test)]
 pub(crate) use paired::normal_cdf; // the noise tests check Φ⁻¹ against it
 pub use paired::{EXACT_MAX, Paired, signed_rank_p};
