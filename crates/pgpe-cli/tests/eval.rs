@@ -18,6 +18,14 @@ fn field(out: &str, line: &str, key: &str) -> f64 {
     words.next().unwrap().parse().unwrap()
 }
 
+/// The mean of the CSV rows' returns, summed in episode order as the library does.
+fn mean_of(rows: &[Vec<&str>]) -> f64 {
+    rows.iter()
+        .map(|r| r[2].parse::<f64>().unwrap())
+        .sum::<f64>()
+        / rows.len() as f64
+}
+
 #[test]
 fn eval_replays_what_render_draws_and_summarises_the_csv() {
     let tmp = tempfile::tempdir().unwrap();
@@ -62,7 +70,7 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
         "{} vs {drawn}",
         returns[0]
     );
-    let mean = returns.iter().sum::<f64>() / 7.0;
+    let mean = mean_of(&rows);
     assert!(
         (field(&out, "return", "mean") - mean).abs() <= 5e-5,
         "{out}"
@@ -81,6 +89,19 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
         text.as_bytes(),
         "threads change nothing"
     );
+
+    let out = ok(&pgpe(&["eval", s, "--episodes", "7", "--json"]));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(
+        (v["seed"].as_u64(), v["episodes"].as_u64()),
+        (Some(2010), Some(7))
+    );
+    assert_eq!(
+        v["mean"].as_f64(),
+        Some(mean_of(&rows)),
+        "the CSV's returns, bit for bit"
+    );
+    assert!(v["success"].is_null() && v["held"].is_null(), "{out}");
 }
 
 #[test]

@@ -1,4 +1,4 @@
-//! `pgpe eval FILE [--episodes N] [--seed S] [--csv OUT]`: a saved controller played
+//! `pgpe eval FILE [--episodes N] [--seed S] [--csv OUT] [--json]`: a saved controller played
 //! without exploration on N episodes it never trained on (seeds S, S + 1, …), with the
 //! returns' mean, spread and range, and for the grasping arm the success and held rates
 //! (`pgpe_envs::evaluate`).
@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use pgpe_envs::evaluate::{Evaluation, evaluate};
+use serde_json::json;
 
 use super::{progress_bar, render, with_threads};
 
@@ -27,6 +28,10 @@ pub struct EvalArgs {
     /// Also write every episode (episode, seed, return, steps, success, held) as CSV.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
+    /// Print one JSON object (seed, episodes, mean, std, min, median, max, mean_steps,
+    /// success, held) instead of the table.
+    #[arg(long)]
+    json: bool,
     /// Worker threads (default: all cores); the result does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
@@ -42,7 +47,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     let saved = render::load(&args.file)?;
     let seed = args.seed.unwrap_or(saved.seed);
-    let bar = progress_bar(args.episodes, args.quiet, "episodes");
+    let bar = progress_bar(args.episodes, args.quiet || args.json, "episodes");
     let tick = || bar.inc(1);
     let eval = with_threads(args.threads, || {
         evaluate(&saved, seed, args.episodes, &tick)
@@ -52,7 +57,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if let Some(path) = &args.csv {
         std::fs::write(path, csv(&eval)).with_context(|| format!("{}", path.display()))?;
     }
-    print!("{}", report(&eval, &args.file.display().to_string(), seed));
+    if args.json {
+        println!("{}", summary_json(&eval, seed));
+    } else {
+        print!("{}", report(&eval, &args.file.display().to_string(), seed));
+    }
     Ok(())
 }
 
@@ -72,6 +81,24 @@ fn report(eval: &Evaluation, file: &str, seed: u64) -> String {
         let _ = writeln!(out, "grasp    success {success:.3}   held {held:.3}");
     }
     out
+}
+
+/// The summary as JSON (floats bit for bit; NaN as null; success and held null except
+/// for the grasping arm).
+fn summary_json(eval: &Evaluation, seed: u64) -> serde_json::Value {
+    let s = eval.stats();
+    json!({
+        "seed": seed,
+        "episodes": eval.episodes.len(),
+        "mean": s.mean,
+        "std": s.std,
+        "min": s.min,
+        "median": s.median,
+        "max": s.max,
+        "mean_steps": s.mean_steps,
+        "success": eval.success_rate(),
+        "held": eval.held_rate(),
+    })
 }
 
 /// One row per episode; floats in Rust's shortest round-trip form.
