@@ -4,6 +4,7 @@
 //! (`pgpe_envs::evaluate`).
 
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -47,6 +48,13 @@ pub fn run(args: EvalArgs) -> Result<()> {
     }
     let saved = render::load(&args.file)?;
     let seed = args.seed.unwrap_or(saved.seed);
+    // Open the CSV before playing, so a bad path fails before the work, not after it.
+    let csv_file = match &args.csv {
+        Some(path) => {
+            Some(std::fs::File::create(path).with_context(|| format!("{}", path.display()))?)
+        }
+        None => None,
+    };
     let bar = progress_bar(args.episodes, args.quiet || args.json, "episodes");
     let tick = || bar.inc(1);
     let eval = with_threads(args.threads, || {
@@ -54,8 +62,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
     })?
     .with_context(|| format!("{}", args.file.display()))?;
     bar.finish_and_clear();
-    if let Some(path) = &args.csv {
-        std::fs::write(path, csv(&eval)).with_context(|| format!("{}", path.display()))?;
+    if let (Some(mut file), Some(path)) = (csv_file, &args.csv) {
+        file.write_all(csv(&eval).as_bytes())
+            .with_context(|| format!("{}", path.display()))?;
     }
     if args.json {
         println!("{}", summary_json(&eval, seed));
