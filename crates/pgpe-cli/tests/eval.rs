@@ -37,7 +37,8 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
     let pictures = tmp.path().join("pictures");
     let drawn = ok(&pgpe(&["render", s, "--out", pictures.to_str().unwrap()]));
     // "episode of 30 steps from seed 2010, return R: …"
-    let drawn_return: f64 = drawn.split("return ").nth(1).unwrap()[..5].parse().unwrap();
+    let after = drawn.split("return ").nth(1).unwrap();
+    let drawn_return: f64 = after.split(':').next().unwrap().parse().unwrap();
 
     let csv = tmp.path().join("eval.csv");
     let c = csv.to_str().unwrap();

@@ -1,12 +1,13 @@
 //! # Evaluating a saved controller
 //!
 //! A learning curve point is the mean return of the episodes a run *explored* with; what a
-//! user wants of the result is how the controller itself does on episodes it never saw.
+//! user wants of the result is how the controller itself does on fresh episodes.
 //! [`evaluate`] plays a [`SavedController`]'s parameters (its final centre μ, no
-//! exploration) on `episodes` episodes, episode e reset with seed `seed + e` (wrapping),
-//! so episode 0 is the one `pgpe render` draws for the same seed and the grasping rates
-//! equal [`grasp_rates`](crate::rigid::arm::grasp_rates)'. For the grasping arm each
-//! episode also records success (held and lifted at the end) and held.
+//! exploration) on `episodes` episodes, episode e reset with seed `seed + e` (wrapping;
+//! training resets with derived seeds, not these), so episode 0 is the one `pgpe render`
+//! draws for the same seed. For the grasping arm each episode also records success (held
+//! and lifted at the end) and held; the curriculum's
+//! [`grasp_rates`](crate::rigid::arm::grasp_rates) are these flags' rates.
 //!
 //! Episodes run in parallel on the current rayon pool; each is a pure function of its
 //! seed (the environment and the controller are reset with it), so the result is bitwise
@@ -16,7 +17,7 @@ use pgpe::Result;
 use pgpe::env::{Env, MakeEnv};
 use pgpe::eval::{Scratch, rollout};
 use pgpe::experiment::mean_std;
-use pgpe::policy::Policy;
+use pgpe::policy::{Policy, PolicySpec};
 use rayon::prelude::*;
 
 use crate::config::EnvConfig;
@@ -150,6 +151,28 @@ pub fn evaluate(
     on_episode: &(dyn Fn() + Sync),
 ) -> Result<Evaluation> {
     saved.validate()?;
+    evaluate_params(
+        &saved.env,
+        &saved.policy,
+        &saved.center,
+        seed,
+        episodes,
+        on_episode,
+    )
+}
+
+/// [`evaluate`] for parameters that are not in a file (the grasping curriculum's
+/// [`grasp_rates`](crate::rigid::arm::grasp_rates)); `params` must have `policy`'s
+/// parameter count and `env` must validate (the callers check both). Fails if `episodes`
+/// is 0.
+pub(crate) fn evaluate_params(
+    env: &EnvConfig,
+    policy: &PolicySpec,
+    params: &[f64],
+    seed: u64,
+    episodes: u64,
+    on_episode: &(dyn Fn() + Sync),
+) -> Result<Evaluation> {
     if episodes == 0 {
         return Err(pgpe::Error::invalid("episodes", "must be at least 1"));
     }
@@ -157,17 +180,17 @@ pub fn evaluate(
         .into_par_iter()
         .map_init(
             || {
-                // Validated above, so building cannot fail here.
-                let mut player = Player::new(&saved.env).expect("validated environment");
-                let env = player.env();
-                let (obs, act) = (env.observation_space().dim(), env.action_space().dim());
-                let policy: Box<dyn Policy> = saved.policy.build(obs, act);
+                // The callers validate `env`, so building cannot fail here.
+                let mut player = Player::new(env).expect("validated environment");
+                let e = player.env();
+                let (obs, act) = (e.observation_space().dim(), e.action_space().dim());
+                let policy: Box<dyn Policy> = policy.build(obs, act);
                 let scratch = Scratch::for_env(player.env());
                 (player, policy, scratch)
             },
             |(player, policy, scratch), e| {
                 let seed = seed.wrapping_add(e);
-                let episode = rollout(player.env(), policy.as_mut(), &saved.center, seed, scratch);
+                let episode = rollout(player.env(), policy.as_mut(), params, seed, scratch);
                 let (success, held) = player.flags();
                 on_episode();
                 Outcome {

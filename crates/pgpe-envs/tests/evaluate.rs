@@ -1,6 +1,7 @@
 //! Evaluating a saved controller: episode e is the plain rollout from seed + e, the result
-//! does not depend on the thread count, the grasping flags agree with `grasp_rates`, and
-//! bad input is refused by field.
+//! does not depend on the thread count, a trained grasp controller's flags come out as
+//! `grasp_rates` (which delegates to `evaluate`) reports them, and bad input is refused
+//! by field.
 
 use pgpe::eval::{Scratch, rollout};
 use pgpe::policy::{Activation, PolicySpec};

@@ -1,5 +1,5 @@
 //! `pgpe eval FILE [--episodes N] [--seed S] [--csv OUT] [--json]`: a saved controller played
-//! without exploration on N episodes it never trained on (seeds S, S + 1, …), with the
+//! without exploration on N fresh episodes (seeds S, S + 1, …), with the
 //! returns' mean, spread and range, and for the grasping arm the success and held rates
 //! (`pgpe_envs::evaluate`).
 
@@ -49,9 +49,11 @@ pub fn run(args: EvalArgs) -> Result<()> {
     let saved = render::load(&args.file)?;
     let seed = args.seed.unwrap_or(saved.seed);
     // Open the CSV before playing, so a bad path fails before the work, not after it.
-    let csv_file = match &args.csv {
+    let csv_out = match &args.csv {
         Some(path) => {
-            Some(std::fs::File::create(path).with_context(|| format!("{}", path.display()))?)
+            let file =
+                std::fs::File::create(path).with_context(|| format!("{}", path.display()))?;
+            Some((file, path))
         }
         None => None,
     };
@@ -62,7 +64,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     })?
     .with_context(|| format!("{}", args.file.display()))?;
     bar.finish_and_clear();
-    if let (Some(mut file), Some(path)) = (csv_file, &args.csv) {
+    if let Some((mut file, path)) = csv_out {
         file.write_all(csv(&eval).as_bytes())
             .with_context(|| format!("{}", path.display()))?;
     }

@@ -95,6 +95,8 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use super::{Material, Motion, Part, Scene, Servo, Shape};
+use crate::config::EnvConfig;
+use crate::evaluate::evaluate_params;
 
 /// Joints (actions, sensors).
 pub const JOINTS: usize = 8;
@@ -552,7 +554,8 @@ pub struct GraspRates {
 }
 
 /// The outcome rates of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, of
-/// `policy` with parameters `params` (episodes = 0 gives zero rates).
+/// `policy` with parameters `params` (episodes = 0 gives zero rates): the flags of
+/// [`evaluate`](crate::evaluate), which plays the episodes.
 pub fn grasp_rates(
     config: &GraspConfig,
     policy: &PolicySpec,
@@ -560,26 +563,16 @@ pub fn grasp_rates(
     seed: u64,
     episodes: u64,
 ) -> pgpe::Result<GraspRates> {
-    let mut env = Grasp::new(config.clone())?;
-    let mut net = policy.build(OBS_DIM, JOINTS);
-    let (mut obs, mut act) = ([0.0; OBS_DIM], [0.0; JOINTS]);
-    let (mut wins, mut held) = (0u64, 0u64);
-    for e in 0..episodes {
-        net.reset();
-        env.reset(Some(seed.wrapping_add(e)), &mut obs);
-        loop {
-            net.act(params, &obs, &mut act);
-            if env.step(&act, &mut obs).done() {
-                break;
-            }
-        }
-        wins += u64::from(env.success());
-        held += u64::from(env.holding());
+    config.validate()?;
+    if episodes == 0 {
+        return Ok(GraspRates::default());
     }
-    let n = episodes.max(1) as f64;
+    let env = EnvConfig::Grasp(config.clone());
+    let eval = evaluate_params(&env, policy, params, seed, episodes, &|| ())?;
+    // Every grasping episode carries both flags, so the rates are always there.
     Ok(GraspRates {
-        success: wins as f64 / n,
-        held: held as f64 / n,
+        success: eval.success_rate().unwrap_or(0.0),
+        held: eval.held_rate().unwrap_or(0.0),
     })
 }
 
