@@ -10,6 +10,13 @@
 //!   (a terminal state of the task, e.g. the pole fell) and `truncated` (the time limit).
 //! * [`Env::max_return`] reports the known maximum return r_max when there is one
 //!   (Table 1, version 4 of the paper divides by it).
+//! * [`Env::episode_metrics`] reports named numbers about the episode just played
+//!   beyond its return (the grasping arm's `success` and `held`), for evaluation reports.
+//! * [`Env::max_steps`] is the time limit; [`crate::eval::rollout`] ends every episode
+//!   there even if the environment never sets `truncated`.
+//!
+//! A [`MakeEnv`] is a recipe: experiment configs hold one, and every worker thread makes
+//! its own environment from it ([`MakeEnv::make`] fails with the field that is wrong).
 
 /// An axis-aligned box of real vectors: `low[i] ≤ x[i] ≤ high[i]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -94,13 +101,38 @@ pub trait Env: Send {
     fn max_return(&self) -> Option<f64> {
         None
     }
+    /// Named numbers about the episode just played, beyond its return (default: none).
+    /// The grasping arm reports `success` and `held` (1 or 0); an evaluation averages each
+    /// over its episodes. Called once after an episode, never inside it.
+    fn episode_metrics(&self) -> Vec<Metric> {
+        Vec::new()
+    }
+}
+
+/// One named number about an episode ([`Env::episode_metrics`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Metric {
+    /// A short lower-case name (`"success"`), the same for every episode of an environment.
+    pub name: &'static str,
+    /// Its value for the episode (a flag is 1 or 0).
+    pub value: f64,
 }
 
 /// A recipe for environments: experiment configs hold one and every worker makes its own
 /// environment from it.
+///
+/// ```
+/// use pgpe::env::MakeEnv;
+/// use pgpe::testing::Quadratic;
+///
+/// let env = Quadratic::new(vec![1.0, 2.0]).make()?;
+/// assert_eq!(env.action_space().dim(), 2);
+/// # Ok::<(), pgpe::Error>(())
+/// ```
 pub trait MakeEnv: Send + Sync {
-    /// A new environment in its initial state.
-    fn make(&self) -> Box<dyn Env>;
+    /// A new environment in its initial state; an invalid configuration is an
+    /// [`Error::InvalidConfig`](crate::Error::InvalidConfig) naming the field.
+    fn make(&self) -> crate::Result<Box<dyn Env>>;
     /// A short name for logs and plots.
     fn label(&self) -> String;
     /// Checks the configuration; the error names the offending field.

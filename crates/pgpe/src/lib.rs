@@ -17,8 +17,10 @@
 //! | the environment interface (Gymnasium-shaped) | [`env`](mod@env) |
 //! | episodes and evaluators (sequential, rayon) | [`eval`] |
 //! | fast PGPE (ClipUp, centred ranks, f32, counter-based noise, materialised or streamed) | [`fast`] |
-//! | one run: the training loop and its learning curve | [`train`] |
-//! | experiments: arms × runs, curves | [`experiment`] |
+//! | candidates as plain data: the [`Population`](population::Population), action noise | [`population`] |
+//! | one run: the training loop, its seeds and its learning curve | [`train`] |
+//! | experiments: arms × runs, stages (curricula), curves | [`experiment`] |
+//! | observers: progress, per-generation logs, hooks after runs and stages | [`observe`] |
 //! | CSV / JSON / SVG+PNG output | [`output`] |
 //! | seeded randomness | [`rng`] |
 //! | toy tasks for tests and examples | [`testing`] |
@@ -29,12 +31,13 @@
 //!
 //! // PGPE on a one-step task whose return is −‖θ − target‖².
 //! let env = Quadratic::new(vec![0.5, -1.0]);
-//! let spec = PolicySpec::default(); // a bias-free linear map of the constant observation 1
-//! let mut evaluator = SequentialEvaluator::new(&env, &spec);
-//! let mut strategy = StrategyConfig::default().build(&[0.0, 0.0], &TaskInfo::default())?;
-//! let mut rng = pgpe::rng::rng_from_seed(7);
+//! let policy = PolicySpec::default(); // a bias-free linear map of the constant observation 1
+//! let mut evaluator = SequentialEvaluator::new(&env, &policy)?;
+//! // run 0 with seed 7: μ_init, the strategy's draws and the episodes derive from it
+//! let mut learner =
+//!     Learner::start(&StrategyConfig::default(), ParamInit::Normal, &policy, &env, Run::new(0, 7))?;
 //! let cfg = TrainConfig { episodes: 1000, ..TrainConfig::default() };
-//! let history = train(strategy.as_mut(), &mut evaluator, &cfg, 0, 7, &mut rng, &mut ())?;
+//! let history = train(&mut learner, &mut evaluator, &cfg, &())?;
 //! assert!(history.final_value() > -0.05);
 //! # Ok::<(), pgpe::Error>(())
 //! ```
@@ -44,8 +47,10 @@ pub mod error;
 pub mod eval;
 pub mod experiment;
 pub mod fast;
+pub mod observe;
 pub mod output;
 pub mod policy;
+pub mod population;
 pub mod rng;
 mod serde_float;
 pub mod strategy;
@@ -58,12 +63,13 @@ pub use error::{Error, Result};
 pub mod prelude {
     pub use crate::env::{BoxSpace, Env, MakeEnv, Transition};
     pub use crate::eval::{Evaluator, RayonEvaluator, SequentialEvaluator, rollout};
-    pub use crate::experiment::{Arm, Curve, ExperimentConfig, run_experiment};
+    pub use crate::experiment::{Arm, Curve, ExperimentConfig, Stage, run_experiment, run_stages};
+    pub use crate::observe::Observer;
     pub use crate::policy::{Activation, ParamInit, Policy, PolicySpec};
     pub use crate::strategy::{
         EnacConfig, EsConfig, Normalization, PgpeConfig, Population, ReinforceConfig, SigmaUpdate,
         SpsaConfig, Strategy, StrategyConfig, TaskInfo,
     };
-    pub use crate::train::{RunHistory, TrainConfig, train};
+    pub use crate::train::{EpisodeSeeds, Learner, Run, RunHistory, TrainConfig, train};
     pub use crate::{Error, Result};
 }

@@ -61,12 +61,12 @@ pub fn rng_from_seed(seed: u64) -> Rng {
 
 /// One standard normal draw (rand_distr's Ziggurat sampler).
 #[inline]
-pub fn standard_normal(rng: &mut Rng) -> f64 {
+pub fn standard_normal<R: rand::Rng + ?Sized>(rng: &mut R) -> f64 {
     StandardNormal.sample(rng)
 }
 
 /// Fills `out` with independent standard normal draws.
-pub fn fill_standard_normal(rng: &mut Rng, out: &mut [f64]) {
+pub fn fill_standard_normal<R: rand::Rng + ?Sized>(rng: &mut R, out: &mut [f64]) {
     for x in out {
         *x = StandardNormal.sample(rng);
     }

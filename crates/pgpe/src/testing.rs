@@ -67,8 +67,8 @@ impl Env for Quadratic {
 }
 
 impl MakeEnv for Quadratic {
-    fn make(&self) -> Box<dyn Env> {
-        Box::new(self.clone())
+    fn make(&self) -> crate::Result<Box<dyn Env>> {
+        Ok(Box::new(self.clone()))
     }
     fn label(&self) -> String {
         format!("quadratic({})", self.target.len())
@@ -119,8 +119,8 @@ impl Env for NanAfter {
 }
 
 impl MakeEnv for NanAfter {
-    fn make(&self) -> Box<dyn Env> {
-        Box::new(self.clone())
+    fn make(&self) -> crate::Result<Box<dyn Env>> {
+        Ok(Box::new(self.clone()))
     }
     fn label(&self) -> String {
         "nan_after".into()
@@ -189,8 +189,8 @@ impl Env for LinearSystem {
 }
 
 impl MakeEnv for LinearSystem {
-    fn make(&self) -> Box<dyn Env> {
-        Box::new(self.clone())
+    fn make(&self) -> crate::Result<Box<dyn Env>> {
+        Ok(Box::new(self.clone()))
     }
     fn label(&self) -> String {
         format!("linear_system({})", self.x.len())

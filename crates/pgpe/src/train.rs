@@ -4,9 +4,36 @@
 //! curve; strategies hold only their mathematics. The budget counts **episodes** (a
 //! symmetric pair spends two), the paper's x-axis.
 //!
-//! Seeds: episode `e` (0-based, counted over the whole run) is reset with
-//! `derive_seed(run_seed, Episode, e)`, so every arm of an experiment meets the same
-//! start states in run r, whatever the thread count.
+//! Seeds: a [`Run`] has one seed, and every draw of the run derives from it as an
+//! experiment derives them (so `train` with [`Learner::start`] and seed S is run 0 of an
+//! experiment with run seed S):
+//!
+//! ```text
+//! μ_init            from derive_seed(seed, Init, 0)       (Learner::start)
+//! strategy draws    from derive_seed(seed, Strategy, 0)   (Learner::new)
+//! episode e reset   with derive_seed(seed, Episode, e)    (train; e counted over the stage)
+//! ```
+//!
+//! so every arm of an experiment meets the same start states in run r, whatever the
+//! thread count. A stage of a staged experiment seeds its episodes from a seed of its
+//! own ([`EpisodeSeeds::Stage`]).
+//!
+//! ```
+//! use pgpe::prelude::*;
+//! use pgpe::testing::Quadratic;
+//!
+//! // PGPE on a one-step task whose return is −‖θ − target‖².
+//! let env = Quadratic::new(vec![0.5, -1.0]);
+//! let policy = PolicySpec::default();
+//! let mut evaluator = SequentialEvaluator::new(&env, &policy)?;
+//! let run = Run::new(0, 7);
+//! let strategy = StrategyConfig::default();
+//! let mut learner = Learner::start(&strategy, ParamInit::Normal, &policy, &env, run)?;
+//! let cfg = TrainConfig { episodes: 1000, ..TrainConfig::default() };
+//! let history = train(&mut learner, &mut evaluator, &cfg, &())?;
+//! assert!(history.final_value() > -0.05);
+//! # Ok::<(), pgpe::Error>(())
+//! ```
 //!
 //! Action-space strategies (REINFORCE, eNAC) put [`ActionNoise`](crate::strategy::ActionNoise)
 //! into the population: the loop then sizes a score buffer (one row of
@@ -21,9 +48,15 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::time::Instant;
+
+use crate::env::MakeEnv;
 use crate::eval::Evaluator;
-use crate::rng::{Rng, Stream, derive_seed};
-use crate::strategy::{Population, Strategy, StrategyStats};
+use crate::observe::{GenerationRecord, Observer};
+use crate::policy::{ParamInit, PolicySpec};
+use crate::population::Population;
+use crate::rng::{Rng, Stream, derive_seed, rng_from_seed};
+use crate::strategy::{Strategy, StrategyConfig, TaskInfo};
 use crate::{Error, Result};
 
 /// Budget and recording of one run.
@@ -74,33 +107,6 @@ impl TrainConfig {
     }
 }
 
-/// What an observer sees after each generation.
-#[derive(Clone, Debug)]
-pub struct GenerationRecord<'a> {
-    /// Run index.
-    pub run: usize,
-    /// Generation index (0-based).
-    pub generation: u64,
-    /// Episodes spent so far, including this generation.
-    pub episodes: u64,
-    /// The returns of this generation, in ask order.
-    pub returns: &'a [f64],
-    /// The best return of the run so far.
-    pub best_return: f64,
-    /// The strategy's centre after its update.
-    pub center: &'a [f64],
-    /// The strategy's diagnostics after its update.
-    pub stats: StrategyStats,
-}
-
-/// Watches a run; every method has a no-op default, and `()` is the no-op observer.
-pub trait Observer {
-    /// Called after every generation's update.
-    fn on_generation(&mut self, _record: &GenerationRecord<'_>) {}
-}
-
-impl Observer for () {}
-
 /// The outcome of one run. It serialises losslessly: with serde_json a history reads back
 /// bit for bit, non-finite values included (written as `"NaN"`, `"inf"`, `"-inf"`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -131,19 +137,124 @@ impl RunHistory {
     }
 }
 
-/// Runs `strategy` on `evaluator` for `cfg.episodes` episodes. The strategy's draws come
-/// from `rng`; episode seeds are derived from `run_seed`. A NaN or infinite return stops
-/// the run with [`Error::NonFinite`] naming the run and the episode.
+/// Which run this is: its arm and index, and the seed every draw of the run derives from
+/// (see the [module docs](self)).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Run {
+    /// The arm of the experiment (0 outside experiments; only reported to observers).
+    pub arm: usize,
+    /// The run index r.
+    pub index: usize,
+    /// The run's seed.
+    pub seed: u64,
+}
+
+impl Run {
+    /// Run `index` with seed `seed`, of arm 0.
+    pub fn new(index: usize, seed: u64) -> Self {
+        Run {
+            arm: 0,
+            index,
+            seed,
+        }
+    }
+
+    /// The generator of the strategy's draws: `derive_seed(seed, Strategy, 0)`.
+    pub fn strategy_rng(&self) -> Rng {
+        rng_from_seed(derive_seed(self.seed, Stream::Strategy, 0))
+    }
+
+    /// μ_init drawn as `init` says, from `derive_seed(seed, Init, 0)`.
+    pub fn init(&self, init: ParamInit, dim: usize) -> Vec<f64> {
+        init.sample(
+            dim,
+            &mut rng_from_seed(derive_seed(self.seed, Stream::Init, 0)),
+        )
+    }
+}
+
+/// How the episodes of a stage are seeded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum EpisodeSeeds {
+    /// Episode e resets with `derive_seed(run.seed, Episode, e)` (default: a plain run).
+    #[default]
+    Run,
+    /// Episode e resets with `derive_seed(s, Episode, e)`, s = `derive_seed(run.seed,
+    /// Episode, k)`: a stage of its own (the grasping curriculum's phase p uses k = 1000 + p).
+    Stage(u64),
+}
+
+impl EpisodeSeeds {
+    /// The seed the episodes of run `run` derive from (and that its history records).
+    pub fn base(self, run: &Run) -> u64 {
+        match self {
+            EpisodeSeeds::Run => run.seed,
+            EpisodeSeeds::Stage(k) => derive_seed(run.seed, Stream::Episode, k),
+        }
+    }
+}
+
+/// A strategy on its way through a run: the strategy, the generator of its draws and
+/// the run it belongs to. [`train`] moves it on; a staged experiment trains the same
+/// learner once per stage, so every stage continues from the last (centre, σ, baseline,
+/// generator).
+pub struct Learner {
+    /// The strategy.
+    pub strategy: Box<dyn Strategy>,
+    /// The generator of its draws.
+    pub rng: Rng,
+    /// The run.
+    pub run: Run,
+    /// The stage being trained (0 unless set by a staged experiment).
+    pub stage: usize,
+    /// How the stage's episodes are seeded (default: from the run's seed).
+    pub seeds: EpisodeSeeds,
+}
+
+impl Learner {
+    /// `strategy` at the start of `run`: draws from [`Run::strategy_rng`], stage 0.
+    pub fn new(strategy: Box<dyn Strategy>, run: Run) -> Self {
+        Learner {
+            strategy,
+            rng: run.strategy_rng(),
+            run,
+            stage: 0,
+            seeds: EpisodeSeeds::Run,
+        }
+    }
+
+    /// Builds `strategy` for controllers `policy` on the environments of `make`, at a
+    /// μ_init drawn as `init` says ([`Run::init`]), exactly as an experiment starts run
+    /// `run`: the parameter count comes from the policy and the environment's spaces.
+    pub fn start(
+        strategy: &StrategyConfig,
+        init: ParamInit,
+        policy: &PolicySpec,
+        make: &dyn MakeEnv,
+        run: Run,
+    ) -> Result<Self> {
+        let env = make.make()?;
+        let mu = run.init(init, policy.num_params_for(env.as_ref()));
+        let strategy = strategy.build(&mu, &TaskInfo::of(env.as_ref()))?;
+        Ok(Learner::new(strategy, run))
+    }
+}
+
+/// Trains `learner` on `evaluator` for `cfg.episodes` episodes, the episodes seeded as
+/// `learner.seeds` says. A NaN or infinite return stops the run with
+/// [`Error::NonFinite`] naming the run and the episode.
 pub fn train(
-    strategy: &mut dyn Strategy,
+    learner: &mut Learner,
     evaluator: &mut dyn Evaluator,
     cfg: &TrainConfig,
-    run: usize,
-    run_seed: u64,
-    rng: &mut Rng,
-    observer: &mut dyn Observer,
+    observer: &dyn Observer,
 ) -> Result<RunHistory> {
     cfg.validate()?;
+    let start = Instant::now();
+    let run = learner.run;
+    let seed = learner.seeds.base(&run);
+    let strategy = learner.strategy.as_mut();
     let grid = cfg.grid();
     let mut values = Vec::with_capacity(grid.len());
     let mut window = vec![0.0; cfg.window];
@@ -155,20 +266,20 @@ pub fn train(
     let mut scores = Vec::new();
     let mut generation = 0;
     while seen < cfg.episodes {
-        strategy.ask(rng, &mut pop);
+        strategy.ask(&mut learner.rng, &mut pop);
         let n = pop.len();
         if n == 0 {
             return Err(Error::invalid("strategy", "asked for an empty population"));
         }
         seeds.clear();
-        seeds.extend((0..n as u64).map(|i| derive_seed(run_seed, Stream::Episode, seen + i)));
+        seeds.extend((0..n as u64).map(|i| derive_seed(seed, Stream::Episode, seen + i)));
         returns.resize(n, 0.0);
         scores.resize(n * pop.score_dim(), 0.0);
         evaluator.evaluate_scored(&pop, &seeds, &mut returns, &mut scores)?;
         for (i, &r) in returns.iter().enumerate() {
             if !r.is_finite() {
                 return Err(Error::NonFinite {
-                    run,
+                    run: run.index,
                     episode: seen + i as u64,
                     value: r,
                 });
@@ -187,19 +298,22 @@ pub fn train(
             values.push(sum / k as f64);
         }
         observer.on_generation(&GenerationRecord {
-            run,
+            arm: run.arm,
+            run: run.index,
+            stage: learner.stage,
             generation,
             episodes: seen,
             returns: &returns,
             best_return: best,
             center: strategy.center(),
             stats: strategy.stats(),
+            seconds: start.elapsed().as_secs_f64(),
         });
         generation += 1;
     }
     Ok(RunHistory {
-        run,
-        seed: run_seed,
+        run: run.index,
+        seed,
         grid,
         values,
         best_return: best,

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use pgpe::eval::{Scratch, rollout_explored};
+use pgpe::eval::{Explore, Scratch, rollout};
 use pgpe::prelude::*;
 use pgpe::rng::{Stream, derive_seed, rng_from_seed, standard_normal};
 use pgpe::strategy::ActionNoise;
@@ -24,14 +24,18 @@ fn one_step_noisy_rollout_by_hand() {
         prob: 1.0,
     };
     let mut score = [9.0; 4];
-    let ep = rollout_explored(
+    let explore = Explore {
+        noise: &noise,
+        score: &mut score,
+    };
+    let ep = rollout(
         &mut env,
         policy.as_mut(),
         &theta,
         77,
-        &noise,
+        Some(explore),
         &mut scratch,
-        &mut score,
+        |_| (),
     );
     let mut rng = rng_from_seed(derive_seed(77, Stream::ActionNoise, 0));
     let n: Vec<f64> = std.iter().map(|s| s * standard_normal(&mut rng)).collect();
@@ -70,13 +74,14 @@ fn rayon_and_sequential_agree_with_action_noise() {
     let (mut r_seq, mut r_par) = (vec![0.0; 24], vec![0.0; 24]);
     let (mut g_seq, mut g_par) = (vec![0.0; 24 * (dim + 2)], vec![0.0; 24 * (dim + 2)]);
     SequentialEvaluator::new(&env, &spec)
+        .unwrap()
         .evaluate_scored(&pop, &seeds, &mut r_seq, &mut g_seq)
         .unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
-    let mut par = RayonEvaluator::new(Arc::new(env.clone()), spec.clone());
+    let mut par = RayonEvaluator::new(Arc::new(env.clone()), spec.clone()).unwrap();
     pool.install(|| par.evaluate_scored(&pop, &seeds, &mut r_par, &mut g_par))
         .unwrap();
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
@@ -90,6 +95,7 @@ fn rayon_and_sequential_agree_with_action_noise() {
     );
     // the plain `evaluate` refuses a noisy population (no score buffer)
     let err = SequentialEvaluator::new(&env, &spec)
+        .unwrap()
         .evaluate(&pop, &seeds, &mut r_seq)
         .unwrap_err();
     assert!(err.to_string().contains("score"), "{err}");
@@ -98,6 +104,7 @@ fn rayon_and_sequential_agree_with_action_noise() {
     strategy.ask(&mut rng_from_seed(3), &mut pop);
     let mut g = vec![0.0; 24 * pop.score_dim()];
     let err = SequentialEvaluator::new(&env, &spec)
+        .unwrap()
         .evaluate_scored(&pop, &seeds, &mut r_seq, &mut g)
         .unwrap_err();
     assert!(err.to_string().contains("2 actions"), "{err}");

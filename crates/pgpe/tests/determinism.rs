@@ -27,7 +27,7 @@ fn run_with_threads(threads: usize) -> ExperimentResult {
         .num_threads(threads)
         .build()
         .unwrap();
-    pool.install(|| run_experiment(&config(), &|_| {}).unwrap())
+    pool.install(|| run_experiment(&config(), &()).unwrap())
 }
 
 fn bits(r: &ExperimentResult) -> Vec<u64> {
@@ -54,7 +54,7 @@ fn one_and_two_threads_give_bitwise_equal_curves() {
     // a different seed changes the result
     let mut other = config();
     other.seed = 100;
-    let c = run_experiment(&other, &|_| {}).unwrap();
+    let c = run_experiment(&other, &()).unwrap();
     assert_ne!(bits(&a), bits(&c));
 }
 
@@ -90,13 +90,14 @@ fn rayon_and_sequential_evaluators_agree() {
     let mut seq = vec![0.0; 64];
     let mut par = vec![0.0; 64];
     SequentialEvaluator::new(&env, &spec)
+        .unwrap()
         .evaluate(&pop, &seeds, &mut seq)
         .unwrap();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(2)
         .build()
         .unwrap();
-    let mut rayon_eval = RayonEvaluator::new(Arc::new(env), spec);
+    let mut rayon_eval = RayonEvaluator::new(Arc::new(env), spec).unwrap();
     pool.install(|| rayon_eval.evaluate(&pop, &seeds, &mut par))
         .unwrap();
     assert_eq!(
@@ -122,7 +123,7 @@ fn a_nan_return_stops_the_run_naming_run_and_episode() {
             strategy: StrategyConfig::default(),
         }],
     };
-    let failure = run_experiment(&cfg, &|_| {}).unwrap_err();
+    let failure = run_experiment(&cfg, &()).unwrap_err();
     let msg = failure.error.to_string();
     assert!(msg.contains("PGPE"), "{msg}");
     assert!(msg.contains("run 0, episode 37"), "{msg}");

@@ -18,8 +18,8 @@ struct Sphere {
 }
 
 impl MakeEnv for Sphere {
-    fn make(&self) -> Box<dyn Env> {
-        Box::new(Quadratic::new(self.target.clone()))
+    fn make(&self) -> pgpe::Result<Box<dyn Env>> {
+        Ok(Box::new(Quadratic::new(self.target.clone())))
     }
     fn label(&self) -> String {
         format!("sphere({})", self.target.len())
@@ -60,7 +60,7 @@ fn config() -> ExperimentConfig<Sphere> {
 #[test]
 fn writes_all_five_files() {
     let cfg = config();
-    let result = run_experiment(&cfg, &|_| {}).expect("experiment runs");
+    let result = run_experiment(&cfg, &()).expect("experiment runs");
     assert_eq!(result.runs.len(), 6);
 
     let tmp = tempfile::tempdir().unwrap();
@@ -119,7 +119,7 @@ fn writes_all_five_files() {
 #[test]
 fn failure_is_recorded_and_existing_files_survive() {
     let cfg = config();
-    let result = run_experiment(&cfg, &|_| {}).expect("experiment runs");
+    let result = run_experiment(&cfg, &()).expect("experiment runs");
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     std::fs::write(dir.join("config.toml"), "name = \"kept\"\n").unwrap();

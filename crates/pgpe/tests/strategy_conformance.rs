@@ -51,23 +51,17 @@ fn every_strategy_improves_the_quadratic() {
     let env = Quadratic::new(target.clone());
     for cfg in variants() {
         let init = vec![0.0; target.len()];
-        let mut strategy = cfg.build(&init, &TaskInfo::of(&env)).unwrap();
-        let mut evaluator = SequentialEvaluator::new(&env, &PolicySpec::default());
+        let strategy = cfg.build(&init, &TaskInfo::of(&env)).unwrap();
+        let mut evaluator = SequentialEvaluator::new(&env, &PolicySpec::default()).unwrap();
         let tc = TrainConfig {
             episodes: 3000,
             record_every: 100,
             window: 50,
         };
-        let h = train(
-            strategy.as_mut(),
-            &mut evaluator,
-            &tc,
-            0,
-            1,
-            &mut rng_from_seed(1),
-            &mut (),
-        )
-        .unwrap();
+        let mut learner = Learner::new(strategy, Run::new(0, 1));
+        learner.rng = rng_from_seed(1);
+        let h = train(&mut learner, &mut evaluator, &tc, &()).unwrap();
+        let strategy = &learner.strategy;
         let start: f64 = -target.iter().map(|t| t * t).sum::<f64>();
         let end_center: f64 = -strategy
             .center()

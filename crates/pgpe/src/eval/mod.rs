@@ -17,17 +17,15 @@ mod parallel;
 
 pub use parallel::RayonEvaluator;
 
-use std::sync::Arc;
-
 use rand::RngExt;
 
 use crate::env::{Env, MakeEnv};
 use crate::policy::{Policy, PolicySpec};
-use crate::rng::{Stream, derive_seed, rng_from_seed, standard_normal};
+use crate::rng::{Rng, Stream, derive_seed, rng_from_seed, standard_normal};
 use crate::strategy::{ActionNoise, Population};
 use crate::{Error, Result};
 
-/// Buffers one episode needs (observation, action, and for [`rollout_explored`] the
+/// Buffers one episode needs (observation, action, and for an explored episode the
 /// controller output and the action gradient); reused across episodes.
 #[derive(Clone, Debug)]
 pub struct Scratch {
@@ -39,7 +37,7 @@ pub struct Scratch {
 
 impl Scratch {
     /// Buffers for an environment.
-    pub fn for_env(env: &dyn Env) -> Self {
+    pub fn for_env<E: Env + ?Sized>(env: &E) -> Self {
         let act_dim = env.action_space().dim();
         Scratch {
             obs: vec![0.0; env.observation_space().dim()],
@@ -88,82 +86,95 @@ pub struct Episode {
     pub steps: u32,
 }
 
-/// Plays one episode of `params` on `env`: reset the policy and the environment (with
-/// `seed`), then observe → act → step until terminated or truncated. The return is the
+/// What an episode explores with, for the action-space strategies: the population's
+/// [`ActionNoise`] and the row its score is written to (length P + A).
+pub struct Explore<'a> {
+    /// The noise every step is perturbed with (with probability `noise.prob`).
+    pub noise: &'a ActionNoise,
+    /// The episode's score Σ_t ∇ log π(a_t|s_t) with respect to (θ, σ) (overwritten).
+    pub score: &'a mut [f64],
+}
+
+/// Plays one episode of `params` on `env`, the one episode loop of the library: reset the
+/// policy and the environment (with `seed`), then observe → act → step until the
+/// environment says terminated or truncated, or [`Env::max_steps`] steps have been played
+/// (an environment that never ends its episodes still stops there). The return is the
 /// plain sum of rewards (NaN and infinities pass through; the caller checks).
-pub fn rollout(
-    env: &mut dyn Env,
+///
+/// `watch` sees the environment after the reset and after every step (pictures of an
+/// episode record it; training passes `|_| ()`, which compiles to nothing).
+///
+/// With `explore` (REINFORCE, eNAC), at each step with probability `noise.prob` (always
+/// when it is 1, without a draw) the action is a = μ + n, n_j ~ N(0, `noise.std[j]`²), and
+/// the step's score is added to `explore.score`: (∂μ/∂θ)ᵀ (a − μ)/σ² into the first P
+/// entries (through [`Policy::backprop`]), ((a_j − μ_j)² − σ_j²)/σ_j³ into the last A.
+/// Unperturbed steps play a = μ and add nothing. The draws come from
+/// `derive_seed(seed, ActionNoise, 0)`. No allocation.
+pub fn rollout<E: Env + ?Sized>(
+    env: &mut E,
     policy: &mut dyn Policy,
     params: &[f64],
     seed: u64,
+    explore: Option<Explore<'_>>,
     scratch: &mut Scratch,
+    mut watch: impl FnMut(&E),
 ) -> Episode {
+    let mut explore = explore.map(|x| {
+        debug_assert_eq!(x.score.len(), params.len() + x.noise.std.len());
+        x.score.fill(0.0);
+        let rng = rng_from_seed(derive_seed(seed, Stream::ActionNoise, 0));
+        (x, rng)
+    });
     policy.reset();
     env.reset(Some(seed), &mut scratch.obs);
+    watch(env);
+    let limit = env.max_steps();
     let mut ret = 0.0;
     let mut steps = 0;
     loop {
-        policy.act(params, &scratch.obs, &mut scratch.action);
+        match explore.as_mut() {
+            None => policy.act(params, &scratch.obs, &mut scratch.action),
+            Some((x, rng)) => explore_step(policy, params, x, rng, scratch),
+        }
         let t = env.step(&scratch.action, &mut scratch.obs);
         ret += t.reward;
         steps += 1;
-        if t.done() {
+        watch(env);
+        if t.done() || steps >= limit {
             return Episode { ret, steps };
         }
     }
 }
 
-/// Plays one episode of `params` with Gaussian action noise: as [`rollout`], but at each
-/// step, with probability `noise.prob` (always when it is 1, without a draw), the action
-/// is a = μ + n, n_j ~ N(0, `noise.std[j]`²), and the step's score is added to `score`
-/// (overwritten; length P + A): (∂μ/∂θ)ᵀ (a − μ)/σ² into the first P entries (through
-/// [`Policy::backprop`]), ((a_j − μ_j)² − σ_j²)/σ_j³ into the last A. Unperturbed steps
-/// play a = μ and add nothing. The draws come from `derive_seed(seed, ActionNoise, 0)`.
-/// No allocation.
-pub fn rollout_explored(
-    env: &mut dyn Env,
+/// The action of one step of an explored episode (see [`rollout`]), its score added.
+fn explore_step(
     policy: &mut dyn Policy,
     params: &[f64],
-    seed: u64,
-    noise: &ActionNoise,
+    x: &mut Explore<'_>,
+    rng: &mut Rng,
     scratch: &mut Scratch,
-    score: &mut [f64],
-) -> Episode {
-    debug_assert_eq!(score.len(), params.len() + noise.std.len());
-    score.fill(0.0);
-    let (score_theta, score_sigma) = score.split_at_mut(params.len());
-    let mut rng = rng_from_seed(derive_seed(seed, Stream::ActionNoise, 0));
-    policy.reset();
-    env.reset(Some(seed), &mut scratch.obs);
-    let mut ret = 0.0;
-    let mut steps = 0;
-    loop {
-        policy.act(params, &scratch.obs, &mut scratch.mean);
-        if noise.prob >= 1.0 || rng.random::<f64>() < noise.prob {
-            let dims = noise.std.iter().zip(score_sigma.iter_mut());
-            let bufs = scratch.action.iter_mut().zip(&scratch.mean);
-            for ((&sigma, ds), ((a, mu), da)) in dims.zip(bufs.zip(&mut scratch.d_action)) {
-                let n = sigma * standard_normal(&mut rng);
-                *a = mu + n;
-                *da = n / (sigma * sigma);
-                *ds += (n * n - sigma * sigma) / (sigma * sigma * sigma);
-            }
-            policy.backprop(
-                params,
-                &scratch.obs,
-                &scratch.mean,
-                &scratch.d_action,
-                score_theta,
-            );
-        } else {
-            scratch.action.copy_from_slice(&scratch.mean);
+) {
+    policy.act(params, &scratch.obs, &mut scratch.mean);
+    let noise = x.noise;
+    if noise.prob >= 1.0 || rng.random::<f64>() < noise.prob {
+        let (score_theta, score_sigma) = x.score.split_at_mut(params.len());
+        let dims = noise.std.iter().zip(score_sigma.iter_mut());
+        let bufs = scratch.action.iter_mut().zip(&scratch.mean);
+        for ((&sigma, ds), ((a, mu), da)) in dims.zip(bufs.zip(&mut scratch.d_action)) {
+            let n = sigma * standard_normal(rng);
+            *a = mu + n;
+            *da = n / (sigma * sigma);
+            *ds += (n * n - sigma * sigma) / (sigma * sigma * sigma);
         }
-        let t = env.step(&scratch.action, &mut scratch.obs);
-        ret += t.reward;
-        steps += 1;
-        if t.done() {
-            return Episode { ret, steps };
-        }
+        policy.backprop(
+            params,
+            &scratch.obs,
+            &scratch.mean,
+            &scratch.d_action,
+            score_theta,
+        );
+    } else {
+        scratch.action.copy_from_slice(&scratch.mean);
     }
 }
 
@@ -173,7 +184,7 @@ pub trait Evaluator: Send {
     /// `returns[i]`. `seeds` and `returns` have one entry per candidate.
     fn evaluate(&mut self, pop: &Population, seeds: &[u64], returns: &mut [f64]) -> Result<()>;
     /// [`evaluate`](Evaluator::evaluate) for populations that may carry
-    /// [`ActionNoise`]: then candidate `i` is played with [`rollout_explored`] and its
+    /// [`ActionNoise`]: then candidate `i` is played with [`Explore`] and its
     /// score written to row `i` of `scores` (`pop.len() ×` [`Population::score_dim`],
     /// row-major); without noise `scores` is empty and this is `evaluate`. The default
     /// rejects noisy populations.
@@ -204,15 +215,15 @@ pub(crate) struct Worker {
 
 impl Worker {
     /// A worker for the environments of `make` and the controller `spec`.
-    pub(crate) fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Self {
-        let env = make.make();
+    pub(crate) fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Result<Self> {
+        let env = make.make()?;
         let policy = spec.build(env.observation_space().dim(), env.action_space().dim());
         let scratch = Scratch::for_env(env.as_ref());
-        Worker {
+        Ok(Worker {
             env,
             policy,
             scratch,
-        }
+        })
     }
 
     /// Checks that `noise` fits this worker's environment and `scores` has a row per
@@ -231,12 +242,17 @@ impl Worker {
         score: &mut [f64],
     ) -> f64 {
         let (env, policy) = (self.env.as_mut(), self.policy.as_mut());
-        match noise {
-            None => rollout(env, policy, params, seed, &mut self.scratch).ret,
-            Some(noise) => {
-                rollout_explored(env, policy, params, seed, noise, &mut self.scratch, score).ret
-            }
-        }
+        let explore = noise.map(|noise| Explore { noise, score });
+        rollout(
+            env,
+            policy,
+            params,
+            seed,
+            explore,
+            &mut self.scratch,
+            |_| (),
+        )
+        .ret
     }
 }
 
@@ -246,16 +262,12 @@ pub struct SequentialEvaluator {
 }
 
 impl SequentialEvaluator {
-    /// An evaluator for the environments of `make` and the controller `spec`.
-    pub fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Self {
-        SequentialEvaluator {
-            worker: Worker::new(make, spec),
-        }
-    }
-
-    /// The same from a shared recipe.
-    pub fn from_arc(make: &Arc<dyn MakeEnv>, spec: &PolicySpec) -> Self {
-        SequentialEvaluator::new(make.as_ref(), spec)
+    /// An evaluator for the environments of `make` and the controller `spec`; fails if
+    /// `make` cannot make an environment.
+    pub fn new(make: &dyn MakeEnv, spec: &PolicySpec) -> Result<Self> {
+        Ok(SequentialEvaluator {
+            worker: Worker::new(make, spec)?,
+        })
     }
 }
 

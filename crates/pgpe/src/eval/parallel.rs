@@ -22,22 +22,26 @@ pub struct RayonEvaluator {
 }
 
 impl RayonEvaluator {
-    /// An evaluator for the environments of `make` and the controller `spec`.
-    pub fn new(make: Arc<dyn MakeEnv>, spec: PolicySpec) -> Self {
-        RayonEvaluator {
+    /// An evaluator for the environments of `make` and the controller `spec`; fails if
+    /// `make` cannot make an environment (it makes one at once to find out).
+    pub fn new(make: Arc<dyn MakeEnv>, spec: PolicySpec) -> Result<Self> {
+        let first = Worker::new(make.as_ref(), &spec)?;
+        Ok(RayonEvaluator {
             make,
             spec,
-            workers: Vec::new(),
-        }
+            workers: vec![Mutex::new(Some(first))],
+        })
     }
-}
 
-impl RayonEvaluator {
     /// Runs `play` on this thread's worker (made on first use).
-    fn with_worker<T>(&self, threads: usize, play: impl FnOnce(&mut Worker) -> T) -> T {
+    fn with_worker<T>(&self, threads: usize, play: impl FnOnce(&mut Worker) -> T) -> Result<T> {
         let slot = rayon::current_thread_index().unwrap_or(threads - 1);
         let mut guard = self.workers[slot].lock().unwrap_or_else(|e| e.into_inner());
-        play(guard.get_or_insert_with(|| Worker::new(self.make.as_ref(), &self.spec)))
+        let worker = match guard.as_mut() {
+            Some(w) => w,
+            None => guard.insert(Worker::new(self.make.as_ref(), &self.spec)?),
+        };
+        Ok(play(worker))
     }
 }
 
@@ -60,27 +64,27 @@ impl Evaluator for RayonEvaluator {
         let this = &*self;
         let noise = pop.action_noise();
         if let Some(noise) = noise {
-            this.with_worker(threads, |w| w.check(pop, noise, scores.len()))?;
+            this.with_worker(threads, |w| w.check(pop, noise, scores.len()))??;
         }
         let width = pop.score_dim().max(1);
         if noise.is_none() {
-            returns
+            return returns
                 .par_iter_mut()
                 .zip(seeds.par_iter())
                 .enumerate()
-                .for_each(|(i, (r, &seed))| {
-                    *r = this.with_worker(threads, |w| w.play(pop.row(i), seed, None, &mut []));
+                .try_for_each(|(i, (r, &seed))| {
+                    *r = this.with_worker(threads, |w| w.play(pop.row(i), seed, None, &mut []))?;
+                    Ok(())
                 });
-            return Ok(());
         }
         returns
             .par_iter_mut()
             .zip(seeds.par_iter())
             .zip(scores.par_chunks_mut(width))
             .enumerate()
-            .for_each(|(i, ((r, &seed), score))| {
-                *r = this.with_worker(threads, |w| w.play(pop.row(i), seed, noise, score));
-            });
-        Ok(())
+            .try_for_each(|(i, ((r, &seed), score))| {
+                *r = this.with_worker(threads, |w| w.play(pop.row(i), seed, noise, score))?;
+                Ok(())
+            })
     }
 }

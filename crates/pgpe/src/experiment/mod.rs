@@ -27,18 +27,18 @@ pub use curve::{ArmSummary, Curve, mean_std};
 pub(crate) use paired::normal_cdf; // the noise tests check Φ⁻¹ against it
 pub use paired::{EXACT_MAX, Paired, signed_rank_p};
 
-use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::env::MakeEnv;
+use crate::env::{Env, MakeEnv};
 use crate::eval::{Evaluator, SequentialEvaluator};
+use crate::observe::{ExperimentDone, Observer, RunDone, StageDone};
 use crate::policy::{ParamInit, PolicySpec};
-use crate::rng::{Rng, Stream, derive_seed, rng_from_seed};
-use crate::strategy::{Strategy, StrategyConfig, TaskInfo};
-use crate::train::{Observer, RunHistory, TrainConfig, train};
+use crate::rng::{Stream, derive_seed};
+use crate::strategy::{StrategyConfig, TaskInfo};
+use crate::train::{EpisodeSeeds, Learner, Run, RunHistory, TrainConfig, train};
 use crate::{Error, Result};
 
 /// One compared method: a label for legends and tables, and its strategy.
@@ -174,10 +174,8 @@ impl<E: MakeEnv> ExperimentConfig<E> {
         self.train_config().validate()?;
         self.env.validate()?;
         self.policy.validate()?;
-        let env = self.env.make();
-        let dim = self
-            .policy
-            .num_params(env.observation_space().dim(), env.action_space().dim());
+        let env = self.env.make()?;
+        let dim = self.policy.num_params_for(env.as_ref());
         for (i, arm) in self.arms.iter().enumerate() {
             if arm.label.trim().is_empty() {
                 return Err(Error::invalid(
@@ -219,64 +217,109 @@ pub struct ExperimentResult {
     pub curves: Vec<Curve>,
 }
 
-/// An experiment stopped by an error; `partial` holds the runs that finished.
+/// An experiment stopped by an error; `partial` holds the runs that finished the stage
+/// that failed, `stages` the results of the stages before it.
 #[derive(Debug)]
 pub struct ExperimentFailure {
-    /// The first error, in (arm, run) order.
+    /// The first error of the failed stage, in (arm, run) order.
     pub error: Error,
-    /// The runs that finished, aggregated.
+    /// The index of the stage that failed (0 for a plain experiment).
+    pub stage: usize,
+    /// The runs that finished the failed stage, aggregated.
     pub partial: ExperimentResult,
+    /// The results of the stages that finished before it.
+    pub stages: Vec<ExperimentResult>,
 }
 
-/// Progress of an experiment, reported after each finished run. It counts the runs this
-/// call plays: all of them in [`run_experiment`], the missing ones in
-/// [`resume_experiment`].
-#[derive(Clone, Copy, Debug)]
-pub struct Progress {
-    /// Runs finished so far (over all arms).
-    pub done: usize,
-    /// Runs to play in total.
-    pub total: usize,
+/// One stage of a staged experiment ([`run_stages`]): the environment its runs train
+/// on, its budget and how its episodes are seeded. Every run carries one [`Learner`]
+/// through the stages: a stage continues from the state the last one left.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stage<E> {
+    /// A name for outputs and observers (`"grasp phase 2"`).
+    pub name: String,
+    /// The environment of the stage; it must have the observation and action spaces of
+    /// the experiment's environment (the parameter vectors stay the same).
+    pub env: E,
+    /// Budget and recording of the stage.
+    pub train: TrainConfig,
+    /// How the stage's episodes are seeded.
+    pub seeds: EpisodeSeeds,
+}
+
+impl<E: Clone> ExperimentConfig<E> {
+    /// The one stage of a plain experiment: its environment, budget and run seeds.
+    pub fn stage(&self) -> Stage<E> {
+        Stage {
+            name: self.name.clone(),
+            env: self.env.clone(),
+            train: self.train_config(),
+            seeds: EpisodeSeeds::Run,
+        }
+    }
 }
 
 /// Plays every (arm, run) of `cfg` on the current rayon pool (install a pool to choose the
-/// thread count) and aggregates the curves. `on_progress` is called after each run.
-/// Results are bitwise identical for any thread count. Runs start in run-major order
-/// (run 0 of every arm, then run 1, …), so an experiment stopped early has about as many
-/// runs of each arm. A failed run does not stop the others; the failure holds every run
-/// that finished.
-pub fn run_experiment<E: MakeEnv + Clone + 'static>(
+/// thread count) and aggregates the curves; `observer` sees every generation, run and
+/// the experiment's end. Results are bitwise identical for any thread count. Runs start
+/// in run-major order (run 0 of every arm, then run 1, …), so an experiment stopped early
+/// has about as many runs of each arm. A failed run does not stop the others; the failure
+/// holds every run that finished.
+pub fn run_experiment<E: MakeEnv + Clone>(
     cfg: &ExperimentConfig<E>,
-    on_progress: &(dyn Fn(Progress) + Sync),
+    observer: &dyn Observer,
 ) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
-    resume_experiment(cfg, Vec::new(), &|_| Ok(()), on_progress)
+    resume_experiment(cfg, Vec::new(), observer)
 }
 
 /// [`run_experiment`] for an experiment of which the runs `finished` are already done
 /// (in any order; e.g. read back from disk after an interruption): plays only the
 /// missing (arm, run) pairs and aggregates all of them, so the result is exactly that
 /// of one uninterrupted [`run_experiment`] (runs are independent and seeded by their
-/// index).
-///
-/// `on_run` is called once with each newly finished run, on the worker thread that
-/// played it and before `on_progress` (to persist it at once); an error from it is
-/// reported like a failed run (the run itself is kept in the result) and does not stop
-/// the other runs. A finished run that cannot belong to `cfg` (arm or run out of range,
-/// another seed or curve grid, given twice) is an [`Error::InvalidConfig`] naming
+/// index). The observer's counts ([`RunDone`](crate::observe::RunDone)) count the
+/// missing runs only. A finished run that cannot belong to `cfg` (arm or run out of
+/// range, another seed or curve grid, given twice) is an [`Error::InvalidConfig`] naming
 /// `finished[i]`, before anything runs.
-pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
+pub fn resume_experiment<E: MakeEnv + Clone>(
     cfg: &ExperimentConfig<E>,
     finished: Vec<RunResult>,
-    on_run: &(dyn Fn(&RunResult) -> Result<()> + Sync),
-    on_progress: &(dyn Fn(Progress) + Sync),
+    observer: &dyn Observer,
 ) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
+    let mut results = run_stages(cfg, &[cfg.stage()], finished, observer)?;
+    Ok(results.remove(0))
+}
+
+/// Plays every (arm, run) of `cfg` through `stages`, one stage after the other: every
+/// run starts as [`Learner::start`] says (μ_init from `cfg.init`, the strategy of its
+/// arm, built for `cfg.env`) and trains the same learner once per stage, on the stage's
+/// environment with the stage's budget and seeds. Within a stage the runs play in
+/// parallel (run-major order); after each stage `observer.on_stage` sees its aggregated
+/// result (a hook: measure, write, or return an error to stop). A stage in which a run
+/// failed ends the experiment after the stage, with a failure holding everything
+/// finished. Results are bitwise identical for any thread count.
+///
+/// `finished` (runs already done, as for [`resume_experiment`]) is allowed only with a
+/// single stage.
+pub fn run_stages<E: MakeEnv + Clone>(
+    cfg: &ExperimentConfig<E>,
+    stages: &[Stage<E>],
+    finished: Vec<RunResult>,
+    observer: &dyn Observer,
+) -> std::result::Result<Vec<ExperimentResult>, Box<ExperimentFailure>> {
     let fail = |error| {
         Box::new(ExperimentFailure {
             error,
+            stage: 0,
             partial: ExperimentResult::from_runs(cfg.labels(), Vec::new()),
+            stages: Vec::new(),
         })
     };
     cfg.validate().map_err(fail)?;
+    validate_stages(cfg, stages).map_err(fail)?;
+    if !finished.is_empty() && stages.len() != 1 {
+        let why = "finished runs can be resumed only in an experiment of one stage";
+        return Err(fail(Error::invalid("finished", why)));
+    }
     // one slot per job, job = arm × runs + run: (arm, run) order
     let mut slots: Vec<Option<RunResult>> = (0..cfg.arms.len() * cfg.runs).map(|_| None).collect();
     for (i, r) in finished.into_iter().enumerate() {
@@ -292,53 +335,133 @@ pub fn resume_experiment<E: MakeEnv + Clone + 'static>(
         *slot = Some(r);
     }
     let todo = run_major(cfg.arms.len(), cfg.runs, |job| slots[job].is_none());
-    let make: Arc<dyn MakeEnv> = Arc::new(cfg.env.clone());
-    let total = todo.len();
+    let mut learners: Vec<(usize, Option<Learner>)> = todo.iter().map(|&j| (j, None)).collect();
+    let total = todo.len() * stages.len();
     let done = AtomicUsize::new(0);
-    // per job: the job, the finished run, if any, and the error, if any; `par_bridge`
-    // hands the jobs out one at a time in `todo`'s order
-    let mut outcomes: Vec<(usize, Option<RunResult>, Option<Error>)> = todo
-        .iter()
-        .par_bridge()
-        .map(|&job| {
-            let (arm, run) = (job / cfg.runs, job % cfg.runs);
-            let mut evaluator = SequentialEvaluator::from_arc(&make, &cfg.policy);
-            let (finished, error) = match run_one(cfg, arm, run, &mut evaluator, &mut ()) {
-                Ok(history) => {
-                    let r = RunResult { arm, history };
-                    let error = on_run(&r).err();
-                    (Some(r), error)
-                }
-                Err(e) => {
-                    let error = Error::Arm {
-                        label: cfg.arms[arm].label.clone(),
-                        source: Box::new(e),
+    let mut results = Vec::with_capacity(stages.len());
+    for (k, stage) in stages.iter().enumerate() {
+        // per job in `todo`'s order: the finished run or the error; `par_bridge` hands
+        // the jobs out one at a time in that order
+        let outcomes: Vec<(usize, Result<RunResult>, Option<Error>)> = learners
+            .iter_mut()
+            .par_bridge()
+            .map(|(job, learner)| {
+                let (arm, run) = (*job / cfg.runs, *job % cfg.runs);
+                let played = play_stage(cfg, stage, k, arm, run, learner, observer);
+                let d = done.fetch_add(1, Ordering::Relaxed) + 1;
+                let outcome = played.map(|history| RunResult { arm, history });
+                let saved = outcome.as_ref().ok().and_then(|r| {
+                    let event = RunDone {
+                        stage: k,
+                        result: r,
+                        done: d,
+                        total,
                     };
-                    (None, Some(error))
-                }
-            };
-            let d = done.fetch_add(1, Ordering::Relaxed) + 1;
-            on_progress(Progress { done: d, total });
-            (job, finished, error)
-        })
-        .collect();
-    // the first error in (arm, run) order, whatever order the runs finished in
-    outcomes.sort_by_key(|o| o.0);
-    let mut first_error = None;
-    for (job, run, error) in outcomes {
-        slots[job] = run;
-        if first_error.is_none() {
-            first_error = error;
+                    observer.on_run(&event).err()
+                });
+                let outcome = outcome.map_err(|e| Error::Arm {
+                    label: cfg.arms[arm].label.clone(),
+                    source: Box::new(e),
+                });
+                (*job, outcome, saved)
+            })
+            .collect();
+        let mut runs: Vec<Option<RunResult>> = if k == 0 {
+            std::mem::take(&mut slots)
+        } else {
+            (0..cfg.arms.len() * cfg.runs).map(|_| None).collect()
+        };
+        // the first error in (arm, run) order, whatever order the runs finished in
+        let mut errors: Vec<(usize, Error)> = Vec::new();
+        for (job, outcome, saved) in outcomes {
+            match outcome {
+                Ok(r) => runs[job] = Some(r),
+                Err(e) => errors.push((job, e)),
+            }
+            if let Some(e) = saved {
+                errors.push((job, e));
+            }
+        }
+        errors.sort_by_key(|e| e.0);
+        let mut error = errors.into_iter().next().map(|e| e.1);
+        let result =
+            ExperimentResult::from_runs(cfg.labels(), runs.into_iter().flatten().collect());
+        let event = StageDone {
+            stage: k,
+            name: &stage.name,
+            result: &result,
+            error: error.as_ref(),
+        };
+        if let Err(e) = observer.on_stage(&event) {
+            error.get_or_insert(e);
+        }
+        if let Some(error) = error {
+            observer.on_experiment(&ExperimentDone {
+                stages: &results,
+                error: Some(&error),
+            });
+            return Err(Box::new(ExperimentFailure {
+                error,
+                stage: k,
+                partial: result,
+                stages: results,
+            }));
+        }
+        results.push(result);
+    }
+    observer.on_experiment(&ExperimentDone {
+        stages: &results,
+        error: None,
+    });
+    Ok(results)
+}
+
+/// Checks that every stage validates and keeps the experiment's spaces; errors name
+/// `stages[k]`.
+fn validate_stages<E: MakeEnv>(cfg: &ExperimentConfig<E>, stages: &[Stage<E>]) -> Result<()> {
+    if stages.is_empty() {
+        return Err(Error::invalid("stages", "at least one stage is needed"));
+    }
+    let base = cfg.env.make()?;
+    let spaces = |e: &dyn Env| (e.observation_space().dim(), e.action_space().dim());
+    for (k, stage) in stages.iter().enumerate() {
+        let field = |e: Error| e.in_field(&format!("stages[{k}]"));
+        stage.env.validate().map_err(field)?;
+        stage.train.validate().map_err(field)?;
+        let env = stage.env.make().map_err(field)?;
+        if spaces(env.as_ref()) != spaces(base.as_ref()) {
+            return Err(Error::invalid(
+                format!("stages[{k}].env"),
+                format!(
+                    "has {:?} (observations, actions), the experiment's environment {:?}",
+                    spaces(env.as_ref()),
+                    spaces(base.as_ref())
+                ),
+            ));
         }
     }
-    let result = ExperimentResult::from_runs(cfg.labels(), slots.into_iter().flatten().collect());
-    match first_error {
-        None => Ok(result),
-        Some(error) => Err(Box::new(ExperimentFailure {
-            error,
-            partial: result,
-        })),
-    }
+    Ok(())
+}
+
+/// Stage `k` of run `run` of arm `arm`: starts the learner at stage 0, then trains it
+/// on the stage's environment.
+fn play_stage<E: MakeEnv>(
+    cfg: &ExperimentConfig<E>,
+    stage: &Stage<E>,
+    k: usize,
+    arm: usize,
+    run: usize,
+    learner: &mut Option<Learner>,
+    observer: &dyn Observer,
+) -> Result<RunHistory> {
+    let learner = match learner {
+        Some(l) => l,
+        None => learner.insert(cfg.learner(arm, run)?),
+    };
+    learner.stage = k;
+    learner.seeds = stage.seeds;
+    let mut evaluator = SequentialEvaluator::new(&stage.env, &cfg.policy)?;
+    train(learner, &mut evaluator, &stage.train, observer)
 }
 
 /// The jobs (`arm × runs + run`) with `todo(job)`, in run-major order: run 0 of every
@@ -352,6 +475,29 @@ fn run_major(arms: usize, runs: usize, todo: impl Fn(usize) -> bool) -> Vec<usiz
         .collect()
 }
 
+impl<E: MakeEnv> ExperimentConfig<E> {
+    /// Run `run` of arm `arm`: its index, arm and seed.
+    pub fn run(&self, arm: usize, run: usize) -> Run {
+        Run {
+            arm,
+            index: run,
+            seed: self.run_seed(run),
+        }
+    }
+
+    /// The learner that run `run` of arm `arm` starts with ([`Learner::start`] with the
+    /// arm's strategy, `init`, `policy` and `env`).
+    pub fn learner(&self, arm: usize, run: usize) -> Result<Learner> {
+        Learner::start(
+            &self.arms[arm].strategy,
+            self.init,
+            &self.policy,
+            &self.env,
+            self.run(arm, run),
+        )
+    }
+}
+
 /// Plays run `run` of arm `arm` with `evaluator` (which must evaluate `cfg.env` with
 /// `cfg.policy`), with exactly the seeds [`run_experiment`] uses: `pgpe train` with seed
 /// S reproduces run 0 of an experiment with seed S.
@@ -360,44 +506,10 @@ pub fn run_one<E: MakeEnv>(
     arm: usize,
     run: usize,
     evaluator: &mut dyn Evaluator,
-    observer: &mut dyn Observer,
+    observer: &dyn Observer,
 ) -> Result<RunHistory> {
-    let (mut strategy, mut rng) = start_run(cfg, arm, run)?;
-    train(
-        strategy.as_mut(),
-        evaluator,
-        &cfg.train_config(),
-        run,
-        cfg.run_seed(run),
-        &mut rng,
-        observer,
-    )
-}
-
-/// The strategy (at its μ_init) and the generator that run `run` of arm `arm` starts
-/// with. [`run_one`] trains them once; a curriculum trains the same pair through its
-/// stages, calling [`train`] once per stage.
-pub fn start_run<E: MakeEnv>(
-    cfg: &ExperimentConfig<E>,
-    arm: usize,
-    run: usize,
-) -> Result<(Box<dyn Strategy>, Rng)> {
-    let env = cfg.env.make();
-    let dim = cfg
-        .policy
-        .num_params(env.observation_space().dim(), env.action_space().dim());
-    let run_seed = cfg.run_seed(run);
-    let init = cfg.init.sample(
-        dim,
-        &mut rng_from_seed(derive_seed(run_seed, Stream::Init, 0)),
-    );
-    let strategy = cfg.arms[arm]
-        .strategy
-        .build(&init, &TaskInfo::of(env.as_ref()))?;
-    Ok((
-        strategy,
-        rng_from_seed(derive_seed(run_seed, Stream::Strategy, 0)),
-    ))
+    let mut learner = cfg.learner(arm, run)?;
+    train(&mut learner, evaluator, &cfg.train_config(), observer)
 }
 
 impl ExperimentResult {
@@ -446,34 +558,57 @@ mod tests {
         }
     }
 
+    /// Records (arm, run) of each finished run and (done, total) of each count; fails
+    /// the runs listed in `fail`.
+    #[derive(Default)]
+    struct Recorder {
+        played: Mutex<Vec<(usize, usize)>>,
+        counts: Mutex<Vec<(usize, usize)>>,
+        stages: Mutex<Vec<(usize, String, usize)>>,
+        fail: Vec<(usize, usize)>,
+    }
+
+    impl Observer for Recorder {
+        fn on_run(&self, done: &RunDone<'_>) -> Result<()> {
+            let key = (done.result.arm, done.result.history.run);
+            self.played.lock().unwrap().push(key);
+            self.counts.lock().unwrap().push((done.done, done.total));
+            if self.fail.contains(&key) {
+                let name = format!("a{}-r{}", key.0, key.1);
+                return Err(Error::io(name, std::io::ErrorKind::Other.into()));
+            }
+            Ok(())
+        }
+        fn on_stage(&self, done: &StageDone<'_>) -> Result<()> {
+            let entry = (done.stage, done.name.to_string(), done.result.runs.len());
+            self.stages.lock().unwrap().push(entry);
+            Ok(())
+        }
+    }
+
     #[test]
     fn resuming_plays_only_the_missing_runs_and_gives_the_full_result() {
         let cfg = config();
-        let full = run_experiment(&cfg, &|_| {}).unwrap();
+        let full = run_experiment(&cfg, &()).unwrap();
         // runs (0, 1), (1, 0) and (1, 2) finished, handed over out of order
         let finished: Vec<RunResult> = [4, 1, 5].iter().map(|&j| full.runs[j].clone()).collect();
-        let played = Mutex::new(Vec::new());
-        let totals = Mutex::new(Vec::new());
-        let resumed = resume_experiment(
-            &cfg,
-            finished,
-            &|r| {
-                played.lock().unwrap().push((r.arm, r.history.run));
-                Ok(())
-            },
-            &|p| totals.lock().unwrap().push((p.done, p.total)),
-        )
-        .unwrap();
+        let rec = Recorder::default();
+        let resumed = resume_experiment(&cfg, finished, &rec).unwrap();
         assert_eq!(resumed, full);
-        let mut played = played.into_inner().unwrap();
+        let mut played = rec.played.into_inner().unwrap();
         played.sort();
         assert_eq!(played, [(0, 0), (0, 2), (1, 0)]);
-        let mut totals = totals.into_inner().unwrap();
-        totals.sort();
-        assert_eq!(totals, [(1, 3), (2, 3), (3, 3)]);
+        let mut counts = rec.counts.into_inner().unwrap();
+        counts.sort();
+        assert_eq!(counts, [(1, 3), (2, 3), (3, 3)]);
+        assert_eq!(*rec.stages.lock().unwrap(), [(0, "resume".to_string(), 6)]);
         // everything finished: nothing to play
-        let all = resume_experiment(&cfg, full.runs.clone(), &|_| panic!("played"), &|_| {});
-        assert_eq!(all.unwrap(), full);
+        let all = Recorder::default();
+        assert_eq!(
+            resume_experiment(&cfg, full.runs.clone(), &all).unwrap(),
+            full
+        );
+        assert!(all.played.into_inner().unwrap().is_empty());
     }
 
     #[test]
@@ -482,19 +617,19 @@ mod tests {
         assert_eq!(run_major(2, 3, |job| job != 3), [0, 1, 4, 2, 5]);
         // on one thread the runs finish in the order they start
         let cfg = config();
-        let played = Mutex::new(Vec::new());
+        let rec = Recorder::default();
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
-        pool.install(|| {
-            let on_run = |r: &RunResult| {
-                played.lock().unwrap().push((r.history.run, r.arm));
-                Ok(())
-            };
-            resume_experiment(&cfg, Vec::new(), &on_run, &|_| {}).unwrap()
-        });
-        let played = played.into_inner().unwrap();
+        pool.install(|| resume_experiment(&cfg, Vec::new(), &rec).unwrap());
+        let played: Vec<(usize, usize)> = rec
+            .played
+            .into_inner()
+            .unwrap()
+            .into_iter()
+            .map(|(arm, run)| (run, arm))
+            .collect();
         let mut sorted = played.clone();
         sorted.sort();
         assert_eq!(played, sorted);
@@ -504,13 +639,8 @@ mod tests {
     #[test]
     fn finished_runs_of_another_experiment_are_refused() {
         let cfg = config();
-        let full = run_experiment(&cfg, &|_| {}).unwrap();
-        let field_of = |finished: Vec<RunResult>| match resume_experiment(
-            &cfg,
-            finished,
-            &|_| panic!("played"),
-            &|_| {},
-        ) {
+        let full = run_experiment(&cfg, &()).unwrap();
+        let field_of = |finished: Vec<RunResult>| match resume_experiment(&cfg, finished, &()) {
             Err(f) => match f.error {
                 Error::InvalidConfig { field, reason } => format!("{field}: {reason}"),
                 e => panic!("{e}"),
@@ -534,23 +664,124 @@ mod tests {
     }
 
     #[test]
-    fn a_failing_callback_fails_the_experiment_but_keeps_every_run() {
+    fn a_failing_observer_fails_the_experiment_but_keeps_every_run() {
         let cfg = config();
-        let full = run_experiment(&cfg, &|_| {}).unwrap();
-        let failure = resume_experiment(
-            &cfg,
-            vec![full.runs[0].clone()],
-            &|r| match (r.arm, r.history.run) {
-                (0, 2) | (1, 1) => Err(Error::io(
-                    format!("a{}-r{}", r.arm, r.history.run),
-                    std::io::ErrorKind::Other.into(),
-                )),
-                _ => Ok(()),
-            },
-            &|_| {},
-        )
-        .unwrap_err();
+        let full = run_experiment(&cfg, &()).unwrap();
+        let rec = Recorder {
+            fail: vec![(0, 2), (1, 1)],
+            ..Recorder::default()
+        };
+        let failure = resume_experiment(&cfg, vec![full.runs[0].clone()], &rec).unwrap_err();
         assert!(matches!(&failure.error, Error::Io { path, .. } if path.ends_with("a0-r2")));
         assert_eq!(failure.partial, full);
+        assert_eq!((failure.stage, failure.stages.len()), (0, 0));
+    }
+
+    /// Two stages: the second on another target, with seeds of its own.
+    fn two_stages(cfg: &ExperimentConfig<Quadratic>) -> Vec<Stage<Quadratic>> {
+        let first = Stage {
+            name: "near".into(),
+            ..cfg.stage()
+        };
+        let second = Stage {
+            name: "far".into(),
+            env: Quadratic::new(vec![2.0, 1.0]),
+            train: TrainConfig {
+                episodes: 40,
+                ..cfg.train_config()
+            },
+            seeds: EpisodeSeeds::Stage(7),
+        };
+        vec![first, second]
+    }
+
+    #[test]
+    fn stages_carry_one_learner_and_ignore_the_thread_count() {
+        let cfg = config();
+        let stages = two_stages(&cfg);
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let rec = Recorder::default();
+            let r = pool.install(|| run_stages(&cfg, &stages, Vec::new(), &rec).unwrap());
+            (r, rec)
+        };
+        let (one, rec) = on(1);
+        let (two, _) = on(2);
+        assert_eq!(one, two);
+        assert_eq!(one.len(), 2);
+        // the first stage is the plain experiment
+        assert_eq!(one[0], run_experiment(&cfg, &()).unwrap());
+        let stages_seen = rec.stages.into_inner().unwrap();
+        assert_eq!(stages_seen, [(0, "near".into(), 6), (1, "far".into(), 6)]);
+        let counts = rec.counts.into_inner().unwrap();
+        assert!(counts.iter().all(|&(_, total)| total == 12));
+        // by hand: one learner per run, trained once per stage
+        for arm in 0..2 {
+            for run in 0..3 {
+                let mut learner = cfg.learner(arm, run).unwrap();
+                let mut histories = Vec::new();
+                for (k, stage) in stages.iter().enumerate() {
+                    learner.stage = k;
+                    learner.seeds = stage.seeds;
+                    let mut ev = SequentialEvaluator::new(&stage.env, &cfg.policy).unwrap();
+                    histories.push(train(&mut learner, &mut ev, &stage.train, &()).unwrap());
+                }
+                for (k, h) in histories.iter().enumerate() {
+                    assert_eq!(&one[k].runs[arm * 3 + run].history, h);
+                }
+                let stage_seed = derive_seed(cfg.run_seed(run), Stream::Episode, 7);
+                assert_eq!(histories[1].seed, stage_seed);
+                // the second stage starts where the first ended, not from μ_init
+                assert_ne!(
+                    histories[0].final_center,
+                    cfg.learner(arm, run).unwrap().strategy.center()
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bad_stages_are_named_and_resume_needs_one_stage() {
+        let cfg = config();
+        let field_of =
+            |stages: &[Stage<Quadratic>], finished| match run_stages(&cfg, stages, finished, &()) {
+                Err(f) => match f.error {
+                    Error::InvalidConfig { field, .. } => field,
+                    e => panic!("{e}"),
+                },
+                Ok(_) => panic!("accepted"),
+            };
+        assert_eq!(field_of(&[], Vec::new()), "stages");
+        let mut stages = two_stages(&cfg);
+        stages[1].env = Quadratic::new(vec![1.0; 3]);
+        assert_eq!(field_of(&stages, Vec::new()), "stages[1].env");
+        let mut stages = two_stages(&cfg);
+        stages[1].train.window = 0;
+        assert_eq!(field_of(&stages, Vec::new()), "stages[1].window");
+        let full = run_experiment(&cfg, &()).unwrap();
+        let stages = two_stages(&cfg);
+        assert_eq!(field_of(&stages, vec![full.runs[0].clone()]), "finished");
+    }
+
+    #[test]
+    fn a_failed_stage_stops_the_experiment_with_what_finished() {
+        struct StopAfterFirst;
+        impl Observer for StopAfterFirst {
+            fn on_stage(&self, done: &StageDone<'_>) -> Result<()> {
+                match done.stage {
+                    0 => Err(Error::invalid("hook", "stop")),
+                    _ => panic!("the second stage ran"),
+                }
+            }
+        }
+        let cfg = config();
+        let failure = run_stages(&cfg, &two_stages(&cfg), Vec::new(), &StopAfterFirst).unwrap_err();
+        assert_eq!(failure.stage, 0);
+        assert_eq!(failure.partial.runs.len(), 6);
+        assert!(failure.stages.is_empty());
+        assert!(failure.error.to_string().contains("hook"));
     }
 }

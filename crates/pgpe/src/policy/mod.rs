@@ -21,7 +21,7 @@ pub use linear::Linear;
 
 use serde::{Deserialize, Serialize};
 
-use crate::rng::{Rng, fill_standard_normal};
+use crate::rng::fill_standard_normal;
 
 /// A deterministic controller `action = F_θ(observation)` with optional recurrent state.
 pub trait Policy: Send {
@@ -135,6 +135,12 @@ impl PolicySpec {
         }
     }
 
+    /// The parameter count of this controller on `env`'s observation and action spaces:
+    /// what a strategy's parameter vectors must have.
+    pub fn num_params_for(&self, env: &dyn crate::env::Env) -> usize {
+        self.num_params(env.observation_space().dim(), env.action_space().dim())
+    }
+
     /// Number of parameters for the given dimensions (see the table in the module doc).
     pub fn num_params(&self, obs_dim: usize, act_dim: usize) -> usize {
         match *self {
@@ -169,7 +175,7 @@ pub enum ParamInit {
 
 impl ParamInit {
     /// The initial vector of length `dim`, drawn from `rng`.
-    pub fn sample(self, dim: usize, rng: &mut Rng) -> Vec<f64> {
+    pub fn sample(self, dim: usize, rng: &mut dyn rand::Rng) -> Vec<f64> {
         let mut v = vec![0.0; dim];
         if self == ParamInit::Normal {
             fill_standard_normal(rng, &mut v);

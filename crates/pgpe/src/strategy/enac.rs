@@ -39,9 +39,9 @@
 use serde::{Deserialize, Serialize};
 
 use super::explore::{ActionSearch, validate_common};
-use super::{Population, Strategy, StrategyStats};
+use super::{Population, SearchSpace, Strategy, StrategyStats};
 use crate::error::check_positive;
-use crate::rng::Rng;
+
 use crate::{Error, Result};
 
 /// Settings of [`Enac`]. `Default` is the tuned pole-balancing configuration.
@@ -232,7 +232,7 @@ impl Strategy for Enac {
         self.config.batch_size
     }
 
-    fn ask(&mut self, _rng: &mut Rng, pop: &mut Population) {
+    fn ask(&mut self, _rng: &mut dyn rand::Rng, pop: &mut Population) {
         self.search.ask(pop);
     }
 
@@ -256,6 +256,10 @@ impl Strategy for Enac {
             self.config.normalize,
         );
         Ok(())
+    }
+
+    fn search_space(&self) -> SearchSpace {
+        SearchSpace::Actions
     }
 
     fn center(&self) -> &[f64] {

@@ -75,7 +75,7 @@ use super::pgpe::{LikelihoodUpdate, ask_gaussian};
 use super::{Normalization, PgpeConfig, Population, SigmaUpdate, Strategy, StrategyStats};
 use super::{check_returns, kernels::Scale};
 use crate::error::{check_positive, check_range};
-use crate::rng::{Rng, standard_normal};
+use crate::rng::standard_normal;
 use crate::{Error, Result};
 
 /// Which evolution strategy (Section 4.2).
@@ -355,7 +355,7 @@ impl Strategy for Es {
         self.config.lambda
     }
 
-    fn ask(&mut self, rng: &mut Rng, pop: &mut Population) {
+    fn ask(&mut self, rng: &mut dyn rand::Rng, pop: &mut Population) {
         let (dim, lambda) = (self.dim, self.config.lambda);
         match &mut self.state {
             State::SelfAdaptive {

@@ -39,16 +39,6 @@ use crate::{Error, Result};
 /// divergent step cannot make σ = 0 and the scores (a − μ)/σ² non-finite.
 pub const MIN_SIGMA: f64 = 1e-6;
 
-/// Gaussian action noise of one population: a_t = μ(s_t) + n_t, n_t,j ~ N(0, `std[j]`²)
-/// independently per action dimension, applied at each step with probability `prob`.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct ActionNoise {
-    /// Standard deviation σ_j of each action dimension.
-    pub std: Vec<f64>,
-    /// Probability p ∈ (0, 1] that a step is perturbed.
-    pub prob: f64,
-}
-
 /// expln(x) = eˣ for x < 0, 1 + ln(1 + x) for x ≥ 0: positive, smooth, and only
 /// logarithmically growing.
 pub fn expln(x: f64) -> f64 {

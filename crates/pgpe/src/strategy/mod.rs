@@ -34,97 +34,13 @@ pub mod spsa;
 
 use serde::{Deserialize, Serialize};
 
-use crate::rng::Rng;
+pub use crate::population::{ActionNoise, Population};
 use crate::{Error, Result};
 pub use enac::{Enac, EnacConfig};
 pub use es::{Es, EsConfig, EsVariant, Selection};
-pub use explore::ActionNoise;
 pub use pgpe::{Normalization, Pgpe, PgpeConfig, SigmaUpdate};
 pub use reinforce::{Reinforce, ReinforceConfig};
 pub use spsa::{Gradient, Sampling, Spsa, SpsaConfig};
-
-/// The candidates of one generation: a `len × dim` row-major matrix of parameter vectors,
-/// owned by the caller and reused across generations (no allocation once sized), and,
-/// for the action-space strategies (REINFORCE, eNAC), the [`ActionNoise`] every candidate
-/// is played with.
-#[derive(Clone, Debug, Default)]
-pub struct Population {
-    dim: usize,
-    params: Vec<f64>,
-    noise: ActionNoise,
-    noisy: bool,
-}
-
-impl Population {
-    /// An empty population; [`Strategy::ask`] sizes it.
-    pub fn new() -> Self {
-        Population::default()
-    }
-
-    /// Resizes to `len` candidates of dimension `dim` (contents unspecified afterwards)
-    /// and clears the action noise.
-    pub fn resize(&mut self, len: usize, dim: usize) {
-        self.dim = dim;
-        self.params.resize(len * dim, 0.0);
-        self.noisy = false;
-    }
-
-    /// Plays every candidate with Gaussian action noise of standard deviations `std` (one
-    /// per action dimension), applied at each step with probability `prob`; call after
-    /// [`resize`](Population::resize). Reuses the buffer.
-    pub fn set_action_noise(&mut self, std: &[f64], prob: f64) {
-        self.noise.std.clear();
-        self.noise.std.extend_from_slice(std);
-        self.noise.prob = prob;
-        self.noisy = true;
-    }
-
-    /// The action noise, if the candidates are played with one.
-    pub fn action_noise(&self) -> Option<&ActionNoise> {
-        self.noisy.then_some(&self.noise)
-    }
-
-    /// Length of each candidate's score row: `dim + A` with action noise (the scores with
-    /// respect to θ, then to the A standard deviations), 0 without.
-    pub fn score_dim(&self) -> usize {
-        self.action_noise().map_or(0, |n| self.dim + n.std.len())
-    }
-
-    /// Number of candidates.
-    pub fn len(&self) -> usize {
-        self.params.len().checked_div(self.dim).unwrap_or(0)
-    }
-
-    /// Whether there are no candidates.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Length of each parameter vector.
-    pub fn dim(&self) -> usize {
-        self.dim
-    }
-
-    /// Candidate `i`.
-    pub fn row(&self, i: usize) -> &[f64] {
-        &self.params[i * self.dim..(i + 1) * self.dim]
-    }
-
-    /// Candidate `i`, writable.
-    pub fn row_mut(&mut self, i: usize) -> &mut [f64] {
-        &mut self.params[i * self.dim..(i + 1) * self.dim]
-    }
-
-    /// The candidates in order.
-    pub fn rows(&self) -> std::slice::ChunksExact<'_, f64> {
-        self.params.chunks_exact(self.dim.max(1))
-    }
-
-    /// The whole matrix, row-major.
-    pub fn as_slice(&self) -> &[f64] {
-        &self.params
-    }
-}
 
 /// What a strategy can report about its state (for logs and observers).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -137,6 +53,17 @@ pub struct StrategyStats {
     pub best: Option<f64>,
 }
 
+/// Where a strategy explores, and so what its caller must do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SearchSpace {
+    /// Candidates are parameter vectors: play each, tell one return per candidate (a plain
+    /// ask/tell loop works; PGPE, SPSA, ES).
+    Parameters,
+    /// Candidates are played with action noise and learn from the episodes' scores
+    /// Σ∇log π (REINFORCE, eNAC): an evaluator must play them.
+    Actions,
+}
+
 /// A search strategy over parameter vectors, maximising episode returns.
 pub trait Strategy: Send {
     /// Short name (`"pgpe"`).
@@ -147,7 +74,7 @@ pub trait Strategy: Send {
     fn popsize(&self) -> usize;
     /// Fills `pop` with the next generation's candidates, in the order documented by the
     /// strategy (PGPE with symmetric sampling: μ+ε₁, μ−ε₁, μ+ε₂, μ−ε₂, …).
-    fn ask(&mut self, rng: &mut Rng, pop: &mut Population);
+    fn ask(&mut self, rng: &mut dyn rand::Rng, pop: &mut Population);
     /// Learns from one return per candidate of the last `ask`, in the same order.
     /// Errors: [`Error::TellBeforeAsk`], [`Error::BatchMismatch`], or
     /// [`Error::NonFiniteReturn`] for a NaN/infinite return (the state is then unchanged).
@@ -163,6 +90,14 @@ pub trait Strategy: Send {
     }
     /// The current centre of the search (μ for PGPE).
     fn center(&self) -> &[f64];
+    /// Where the strategy explores (default: [`SearchSpace::Parameters`]). The
+    /// action-space strategies answer [`SearchSpace::Actions`]: their candidates carry
+    /// [`ActionNoise`] and their `tell` needs the episodes' scores, so they are played by
+    /// an [`Evaluator`](crate::eval::Evaluator) (`evaluate_scored`, then `tell_scored`,
+    /// as [`train`](crate::train::train) does), not by a plain ask/tell loop.
+    fn search_space(&self) -> SearchSpace {
+        SearchSpace::Parameters
+    }
     /// Diagnostics.
     fn stats(&self) -> StrategyStats {
         StrategyStats::default()

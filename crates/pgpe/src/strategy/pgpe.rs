@@ -49,7 +49,7 @@ use serde::{Deserialize, Serialize};
 use super::kernels::{self, Scale};
 use super::{Population, Strategy, StrategyStats, check_returns};
 use crate::error::{check_positive, check_range};
-use crate::rng::{Rng, standard_normal};
+use crate::rng::standard_normal;
 use crate::{Error, Result};
 
 /// How returns are normalised (Eq. 15, or Table 1 version 4).
@@ -230,7 +230,7 @@ pub(crate) fn scale_for(normalization: Normalization, max_return: Option<f64>) -
 /// symmetric sampling, μ+ε₁, μ+ε₂, … without). Shared with SPSA's Gaussian variants
 /// and ES Gradient, so that their draws are PGPE's draws.
 pub(crate) fn ask_gaussian(
-    rng: &mut Rng,
+    rng: &mut dyn rand::Rng,
     mu: &[f64],
     sigma: &[f64],
     symmetric: bool,
@@ -373,7 +373,7 @@ impl Strategy for Pgpe {
         self.config.samples
     }
 
-    fn ask(&mut self, rng: &mut Rng, pop: &mut Population) {
+    fn ask(&mut self, rng: &mut dyn rand::Rng, pop: &mut Population) {
         let symmetric = self.config.symmetric;
         ask_gaussian(rng, &self.mu, &self.sigma, symmetric, &mut self.eps, pop);
         self.pending = Some(self.config.samples);

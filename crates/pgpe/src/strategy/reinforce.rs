@@ -36,8 +36,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::explore::{ActionSearch, validate_common};
-use super::{Population, Strategy, StrategyStats};
-use crate::rng::Rng;
+use super::{Population, SearchSpace, Strategy, StrategyStats};
+
 use crate::{Error, Result};
 
 /// Settings of [`Reinforce`]. `Default` is the tuned pole-balancing configuration.
@@ -158,7 +158,7 @@ impl Strategy for Reinforce {
         self.config.batch_size
     }
 
-    fn ask(&mut self, _rng: &mut Rng, pop: &mut Population) {
+    fn ask(&mut self, _rng: &mut dyn rand::Rng, pop: &mut Population) {
         self.search.ask(pop);
     }
 
@@ -172,6 +172,10 @@ impl Strategy for Reinforce {
         self.search
             .step(&self.grad, self.config.learning_rate, self.config.normalize);
         Ok(())
+    }
+
+    fn search_space(&self) -> SearchSpace {
+        SearchSpace::Actions
     }
 
     fn center(&self) -> &[f64] {

@@ -57,7 +57,7 @@ use super::pgpe::{LikelihoodUpdate, ask_gaussian, scale_for};
 use super::{Normalization, PgpeConfig, Population, SigmaUpdate, Strategy, StrategyStats};
 use super::{check_returns, kernels::Scale};
 use crate::error::{check_positive, check_range};
-use crate::rng::Rng;
+
 use crate::{Error, Result};
 
 /// How the perturbation Δ is drawn.
@@ -284,7 +284,7 @@ impl Strategy for Spsa {
         2
     }
 
-    fn ask(&mut self, rng: &mut Rng, pop: &mut Population) {
+    fn ask(&mut self, rng: &mut dyn rand::Rng, pop: &mut Population) {
         let c_k = self.perturbation_size(self.k);
         match self.config.sampling {
             Sampling::Gaussian => {
@@ -368,7 +368,7 @@ mod tests {
     }
 
     /// Asks once; returns Δ = θ₀ − θ after checking the pair layout θ ± Δ.
-    fn ask_delta(s: &mut Spsa, rng: &mut Rng, pop: &mut Population) -> [f64; 2] {
+    fn ask_delta(s: &mut Spsa, rng: &mut dyn rand::Rng, pop: &mut Population) -> [f64; 2] {
         let theta = s.center().to_vec();
         s.ask(rng, pop);
         assert_eq!(pop.len(), 2);
