@@ -97,34 +97,18 @@ impl EnvConfig {
 }
 
 impl pgpe::env::MakeEnv for EnvConfig {
-    /// # Panics
-    ///
-    /// If the configuration does not [validate](pgpe::env::MakeEnv::validate); the
-    /// experiment runner validates before it makes environments.
-    fn make(&self) -> Box<dyn pgpe::env::Env> {
-        match self {
-            EnvConfig::Cartpole(c) => Box::new(
-                CartPole::new(c.clone())
-                    .unwrap_or_else(|e| panic!("invalid cart-pole configuration: {e}")),
-            ),
-            EnvConfig::Flexcube(c) => Box::new(
-                FlexCube::new(c.clone())
-                    .unwrap_or_else(|e| panic!("invalid FlexCube configuration: {e}")),
-            ),
-            EnvConfig::Ship(c) => Box::new(
-                Ship::new(c.clone()).unwrap_or_else(|e| panic!("invalid ship configuration: {e}")),
-            ),
+    /// The environment; an invalid configuration is an error naming the field
+    /// (`env.max_steps`).
+    fn make(&self) -> pgpe::Result<Box<dyn pgpe::env::Env>> {
+        Ok(match self {
+            EnvConfig::Cartpole(c) => Box::new(CartPole::new(c.clone())?),
+            EnvConfig::Flexcube(c) => Box::new(FlexCube::new(c.clone())?),
+            EnvConfig::Ship(c) => Box::new(Ship::new(c.clone())?),
             #[cfg(feature = "rigid")]
-            EnvConfig::Biped(c) => Box::new(
-                Biped::new(c.clone())
-                    .unwrap_or_else(|e| panic!("invalid biped configuration: {e}")),
-            ),
+            EnvConfig::Biped(c) => Box::new(Biped::new(c.clone())?),
             #[cfg(feature = "rigid")]
-            EnvConfig::Grasp(c) => Box::new(
-                Grasp::new(c.clone())
-                    .unwrap_or_else(|e| panic!("invalid grasp configuration: {e}")),
-            ),
-        }
+            EnvConfig::Grasp(c) => Box::new(Grasp::new(c.clone())?),
+        })
     }
 
     /// `cartpole` (`cartpole-pybrain2008` for the historical plant), `flexcube`
@@ -242,7 +226,7 @@ mod tests {
         assert_eq!(&kinds[..3], ["cartpole", "flexcube", "ship"]);
         #[cfg(feature = "rigid")]
         assert_eq!(&kinds[3..], ["biped", "grasp-phase1"]);
-        assert_eq!(EnvConfig::default().make().max_steps(), 200);
+        assert_eq!(EnvConfig::default().make().unwrap().max_steps(), 200);
         let old = EnvConfig::Cartpole(CartPoleConfig {
             dynamics: Dynamics::Pybrain2008,
             ..CartPoleConfig::default()
@@ -259,13 +243,16 @@ mod tests {
     }
 
     #[test]
-    #[should_panic(expected = "invalid cart-pole configuration")]
-    fn make_panics_on_invalid_config() {
-        EnvConfig::Cartpole(CartPoleConfig {
+    fn make_names_the_field_of_an_invalid_config() {
+        let bad = EnvConfig::Cartpole(CartPoleConfig {
             substeps: 0,
             ..CartPoleConfig::default()
-        })
-        .make();
+        });
+        let err = bad
+            .make()
+            .err()
+            .expect("an invalid config makes no environment");
+        assert!(err.to_string().contains("env.substeps"), "{err}");
     }
 
     #[test]

@@ -10,39 +10,49 @@
 //! test_episodes = 100       # fresh episodes per success rate (default 100)
 //! ```
 //!
-//! Every arm × run trains **one** strategy object through the phases, `episodes` episodes
-//! each: each phase is one more [`train`] call that continues from the previous phase's
-//! state (centre, σ, baseline, generator). Phase p of run r resets its episodes with the
-//! seeds of `derive_seed(run_seed(r), Episode, 1000 + p)`, so each phase sees fresh
-//! episodes. After each phase, each run's end-of-phase controller
-//! (`history.final_center`) is tested with [`grasp_rates`] on `test_episodes` fresh
-//! episodes of that phase, reset with seeds [`TEST_SEED`], [`TEST_SEED`] + 1, … (never
-//! used in training); for phase 4 these are fresh uniform object positions.
+//! A curriculum is a configuration and a report on top of the library's staged runner
+//! ([`pgpe::experiment::run_stages`]): [`CurriculumConfig::stages`] turns the table into
+//! one [`Stage`] per phase (the file's grasp environment with `phase` set, `episodes`
+//! episodes each, phase p's episodes seeded with `derive_seed(run_seed(r), Episode,
+//! 1000 + p)` so each phase sees fresh episodes), and the runner carries every arm × run's
+//! one learner through them. After each phase, the [`Report`] observer tests each run's
+//! end-of-phase controller (`history.final_center`) with [`grasp_rates`] on
+//! `test_episodes` fresh episodes of that phase, reset with seeds [`TEST_SEED`],
+//! [`TEST_SEED`] + 1, … (never used in training; for phase 4 fresh uniform object
+//! positions), and, given an output folder, writes the phase at once ([`write_phase`],
+//! [`write_curriculum`]): a later error loses nothing written.
 //!
-//! [`Curriculum`] runs the phases one at a time (so a caller can write each phase's
-//! output as soon as it is done); [`run_curriculum`] runs them all. Jobs run in parallel
-//! on the current rayon pool, and the results are bitwise identical for any thread count.
-//! [`write_curriculum`] writes `success.md`, `success.json` and the curves of all phases
-//! end to end (`curves.csv`, `curves.svg`, `curves.png`).
+//! | file | contents |
+//! |---|---|
+//! | `phaseP/` | the phase as a plain run writes it: curves.csv, runs.csv, summary.json, plots, `best_<arm>.json` |
+//! | `best_phaseP.json` | the end-of-phase-P controller with the highest success rate, then held rate, then return, over all arms (for `pgpe render`) |
+//! | `success.md`, `success.json` | per arm and phase: final mean return, success rates |
+//! | `curves.csv`, `curves.svg`, `curves.png` | all phases end to end |
+//!
+//! Results are bitwise identical for any thread count.
 
-use std::path::Path;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use std::time::Instant;
 
 use pgpe::env::MakeEnv;
-use pgpe::eval::SequentialEvaluator;
-use pgpe::experiment::{Curve, ExperimentConfig, ExperimentResult, RunResult, start_run};
-use pgpe::output::{CURVES_CSV, CURVES_PNG, CURVES_SVG, plot_curves, write_curves_csv};
-use pgpe::rng::{Rng, Stream, derive_seed};
-use pgpe::strategy::Strategy;
-use pgpe::train::{GenerationRecord, Observer, RunHistory, train};
+use pgpe::eval::evaluate_fresh;
+use pgpe::experiment::{
+    Curve, ExperimentConfig, ExperimentFailure, ExperimentResult, RunResult, Stage, run_stages,
+};
+use pgpe::observe::{Observer, StageDone};
+use pgpe::output::{
+    CURVES_CSV, CURVES_PNG, CURVES_SVG, SavedController, plot_curves, save_best_runs,
+    write_curves_csv, write_experiment,
+};
+use pgpe::policy::PolicySpec;
+use pgpe::train::EpisodeSeeds;
 use pgpe::{Error, Result};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::EnvConfig;
-use crate::rigid::arm::{GraspConfig, GraspRates, grasp_rates};
+use crate::rigid::arm::{GraspConfig, HELD, SUCCESS};
 
 /// Seed of the first success-rate episode (far from the training episodes' derived seeds).
 pub const TEST_SEED: u64 = 9_000_000;
@@ -104,6 +114,55 @@ impl CurriculumConfig {
         }
         Ok(())
     }
+
+    /// The experiment as trained in phase `phase`: `env.phase` set (all other grasp
+    /// fields as in the file) and `name` = `"NAME phase P"`. Errors name `curriculum`
+    /// when `cfg`'s environment is not the grasping arm.
+    pub fn phase_config(
+        &self,
+        cfg: &ExperimentConfig<EnvConfig>,
+        phase: u8,
+    ) -> Result<ExperimentConfig<EnvConfig>> {
+        let EnvConfig::Grasp(base) = &cfg.env else {
+            return Err(Error::invalid(
+                "curriculum",
+                format!(
+                    "needs env.kind = \"grasp\", got the {} environment",
+                    cfg.env.label()
+                ),
+            ));
+        };
+        let mut c = cfg.clone();
+        c.env = EnvConfig::Grasp(GraspConfig {
+            phase,
+            ..base.clone()
+        });
+        c.name = format!("{} phase {phase}", cfg.name);
+        Ok(c)
+    }
+
+    /// Validates the table and `cfg` (which needs `env.kind = "grasp"`) and gives one
+    /// stage per phase, in training order. Errors name the field: `curriculum` for
+    /// another environment, `curriculum.phases`, `curriculum.test_episodes`, or the
+    /// experiment's own.
+    pub fn stages(&self, cfg: &ExperimentConfig<EnvConfig>) -> Result<Vec<Stage<EnvConfig>>> {
+        self.validate()?;
+        self.phase_config(cfg, 1)?;
+        cfg.validate()?;
+        self.phases
+            .iter()
+            .map(|&p| {
+                let c = self.phase_config(cfg, p)?;
+                c.validate()?;
+                Ok(Stage {
+                    name: c.name.clone(),
+                    train: c.train_config(),
+                    env: c.env,
+                    seeds: EpisodeSeeds::Stage(PHASE_SEED_BASE + u64::from(p)),
+                })
+            })
+            .collect()
+    }
 }
 
 /// One finished phase of a curriculum.
@@ -162,15 +221,6 @@ impl PhaseResult {
 fn mean_of(rates: Option<&Vec<f64>>) -> f64 {
     let rates = rates.map_or(&[][..], Vec::as_slice);
     rates.iter().sum::<f64>() / rates.len() as f64
-}
-
-/// A phase stopped by an error; `partial` holds the runs that finished it.
-#[derive(Debug)]
-pub struct PhaseFailure {
-    /// The first error, in (arm, run) order.
-    pub error: Error,
-    /// The runs that finished the phase, aggregated, with their success rates.
-    pub partial: PhaseResult,
 }
 
 /// The finished phases of a curriculum.
@@ -444,221 +494,220 @@ pub fn write_curriculum(dir: &Path, result: &CurriculumResult) -> Result<()> {
     )
 }
 
-/// One arm × run: the strategy and generator it carries through the phases.
-struct Job {
-    arm: usize,
-    run: usize,
-    strategy: Box<dyn Strategy>,
-    rng: Rng,
+/// Outcome rates of a controller over test episodes ([`grasp_rates`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct GraspRates {
+    /// Fraction of episodes that end in a [success](crate::rigid::arm::Grasp::success): held and lifted.
+    pub success: f64,
+    /// Fraction of episodes that end with both fingers on the object
+    /// ([`Grasp::holding`](crate::rigid::arm::Grasp::holding)), lifted or not: how often the controller grips at all.
+    pub held: f64,
 }
 
-/// Counts episodes over all jobs and phases and reports the total.
-struct Count<'a> {
-    done: &'a AtomicU64,
-    on_progress: &'a (dyn Fn(u64) + Sync),
-}
-
-impl Observer for Count<'_> {
-    fn on_generation(&mut self, record: &GenerationRecord<'_>) {
-        let n = record.returns.len() as u64;
-        let done = self.done.fetch_add(n, Ordering::Relaxed) + n;
-        (self.on_progress)(done);
+/// The outcome rates of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, of
+/// `policy` with parameters `params` (episodes = 0 gives zero rates): the means of the
+/// grasping arm's `success` and `held` episode metrics over
+/// [`evaluate_fresh`], which plays the episodes.
+pub fn grasp_rates(
+    config: &GraspConfig,
+    policy: &PolicySpec,
+    params: &[f64],
+    seed: u64,
+    episodes: u64,
+) -> pgpe::Result<GraspRates> {
+    config.validate()?;
+    if episodes == 0 {
+        return Ok(GraspRates::default());
     }
+    let env = EnvConfig::Grasp(config.clone());
+    let eval = evaluate_fresh(&env, policy, params, seed, episodes, &|_| ())?;
+    // Every grasping episode carries both flags, so the rates are always there.
+    Ok(GraspRates {
+        success: eval.metric_mean(SUCCESS).unwrap_or(0.0),
+        held: eval.metric_mean(HELD).unwrap_or(0.0),
+    })
 }
 
-/// A curriculum in progress: every arm × run at the end of its last finished phase.
-pub struct Curriculum {
-    cfg: ExperimentConfig<EnvConfig>,
-    base: GraspConfig,
+/// Writes `out/phaseP/` (the phase as a plain run writes it, with `best_<arm>.json`) and
+/// `out/best_phaseP.json` of a phase that finished; `before` holds the phases finished
+/// before it (a saved controller counts the episodes of every phase it trained in).
+pub fn write_phase(out: &Path, phase: &PhaseResult, before: &CurriculumResult) -> Result<()> {
+    let dir = out.join(format!("phase{}", phase.phase));
+    write_experiment(&dir, &phase.config, &phase.result, None)?;
+    let stages = before.phases.len();
+    let episodes =
+        |r: &RunResult| before.episodes_played(r.arm, r.history.run, stages) + r.history.episodes;
+    save_best_runs(&dir, &phase.config, &phase.result, &episodes)?;
+    if let Some(r) = phase.best_run() {
+        let path = out.join(format!("best_phase{}.json", phase.phase));
+        SavedController::of_run(&phase.config, r, episodes(r)).save(&path)?;
+    }
+    Ok(())
+}
+
+/// The curriculum's observer: after each phase it measures every run's success rates
+/// ([`grasp_rates`]) into a [`CurriculumResult`] and, with an output folder, writes the
+/// phase and the curriculum so far at once.
+pub struct Report {
     curriculum: CurriculumConfig,
-    jobs: Vec<Job>,
-    next: usize,
-    done: AtomicU64,
+    configs: Vec<ExperimentConfig<EnvConfig>>,
+    out: Option<PathBuf>,
+    state: Mutex<(CurriculumResult, Instant)>,
 }
 
-impl Curriculum {
-    /// Validates `cfg` (which needs `env.kind = "grasp"`; its `env.phase` is replaced by
-    /// each stage's) and `curriculum`, and starts every arm × run at its μ_init.
-    /// Errors name the field: `curriculum` for another environment,
-    /// `curriculum.phases`, `curriculum.test_episodes`, or the experiment's own.
-    pub fn new(cfg: &ExperimentConfig<EnvConfig>, curriculum: &CurriculumConfig) -> Result<Self> {
-        curriculum.validate()?;
-        let EnvConfig::Grasp(base) = &cfg.env else {
-            return Err(Error::invalid(
-                "curriculum",
-                format!(
-                    "needs env.kind = \"grasp\", got the {} environment",
-                    cfg.env.label()
-                ),
-            ));
-        };
-        let mut runner = Curriculum {
-            cfg: cfg.clone(),
-            base: base.clone(),
+impl Report {
+    /// An empty report of `cfg` under `curriculum`, writing into `out` if given.
+    pub fn new(
+        cfg: &ExperimentConfig<EnvConfig>,
+        curriculum: &CurriculumConfig,
+        out: Option<&Path>,
+    ) -> Result<Self> {
+        let configs = curriculum
+            .phases
+            .iter()
+            .map(|&p| curriculum.phase_config(cfg, p))
+            .collect::<Result<_>>()?;
+        Ok(Report {
             curriculum: curriculum.clone(),
-            jobs: Vec::new(),
-            next: 0,
-            done: AtomicU64::new(0),
+            configs,
+            out: out.map(Path::to_path_buf),
+            state: Mutex::new((CurriculumResult::new(cfg, curriculum), Instant::now())),
+        })
+    }
+
+    /// The phases measured so far.
+    pub fn into_result(self) -> CurriculumResult {
+        self.state.into_inner().unwrap_or_else(|e| e.into_inner()).0
+    }
+
+    /// Every run's success and held rates of phase `config`, per arm in run order.
+    fn rates(
+        &self,
+        config: &ExperimentConfig<EnvConfig>,
+        result: &ExperimentResult,
+    ) -> Result<[Vec<Vec<f64>>; 2]> {
+        let EnvConfig::Grasp(grasp) = &config.env else {
+            return Err(Error::invalid("curriculum", "needs env.kind = \"grasp\""));
         };
-        for &p in &curriculum.phases {
-            runner.phase_config(p).validate()?;
-        }
-        for arm in 0..cfg.arms.len() {
-            for run in 0..cfg.runs {
-                let (strategy, rng) = start_run(cfg, arm, run)?;
-                runner.jobs.push(Job {
-                    arm,
-                    run,
-                    strategy,
-                    rng,
-                });
-            }
-        }
-        Ok(runner)
-    }
-
-    /// The experiment as trained in phase `phase`: `env.phase` set (all other grasp
-    /// fields as in the file) and `name` = `"NAME phase P"`.
-    pub fn phase_config(&self, phase: u8) -> ExperimentConfig<EnvConfig> {
-        let mut c = self.cfg.clone();
-        c.env = EnvConfig::Grasp(self.grasp_config(phase));
-        c.name = format!("{} phase {phase}", self.cfg.name);
-        c
-    }
-
-    /// The environment of phase `phase`: the file's, with `phase` set.
-    fn grasp_config(&self, phase: u8) -> GraspConfig {
-        GraspConfig {
-            phase,
-            ..self.base.clone()
-        }
-    }
-
-    /// The episode budget over all arms, runs and phases (the last generation of a phase
-    /// may overshoot it by less than one population).
-    pub fn total_episodes(&self) -> u64 {
-        self.jobs.len() as u64 * self.curriculum.phases.len() as u64 * self.cfg.episodes
-    }
-
-    /// An empty [`CurriculumResult`] of this curriculum, to collect the phases into.
-    pub fn empty_result(&self) -> CurriculumResult {
-        CurriculumResult::new(&self.cfg, &self.curriculum)
-    }
-
-    /// Trains every arm × run through the next phase on the current rayon pool and
-    /// measures the success rates; `None` when all phases are done or a phase failed.
-    /// `on_progress` gets the episodes played so far over all phases, after every
-    /// generation of any run. A failed run stops the curriculum after the phase: the
-    /// failure holds the first error in (arm, run) order and the runs that finished.
-    pub fn next_phase(
-        &mut self,
-        on_progress: &(dyn Fn(u64) + Sync),
-    ) -> Option<std::result::Result<PhaseResult, Box<PhaseFailure>>> {
-        let &phase = self.curriculum.phases.get(self.next)?;
-        self.next += 1;
-        let start = Instant::now();
-        let c = self.phase_config(phase);
-        let grasp = &self.grasp_config(phase);
-        let make: Arc<dyn MakeEnv> = Arc::new(c.env.clone());
-        let train_cfg = c.train_config();
-        let test_episodes = self.curriculum.test_episodes;
-        let done = &self.done;
-        let outcomes: Vec<Result<(RunHistory, GraspRates)>> = self
-            .jobs
-            .par_iter_mut()
-            .with_max_len(1)
-            .map(|job| {
-                let run_seed = c.run_seed(job.run);
-                let seed = derive_seed(
-                    run_seed,
-                    Stream::Episode,
-                    PHASE_SEED_BASE + u64::from(phase),
-                );
-                let mut evaluator = SequentialEvaluator::from_arc(&make, &c.policy);
-                let mut count = Count { done, on_progress };
-                let history = train(
-                    job.strategy.as_mut(),
-                    &mut evaluator,
-                    &train_cfg,
-                    job.run,
-                    seed,
-                    &mut job.rng,
-                    &mut count,
-                )?;
-                let rates = grasp_rates(
+        let test = self.curriculum.test_episodes;
+        let rates: Vec<GraspRates> = result
+            .runs
+            .par_iter()
+            .map(|r| {
+                grasp_rates(
                     grasp,
-                    &c.policy,
-                    &history.final_center,
+                    &config.policy,
+                    &r.history.final_center,
                     TEST_SEED,
-                    test_episodes,
-                )?;
-                Ok((history, rates))
+                    test,
+                )
             })
-            .collect();
-        let mut runs = Vec::with_capacity(outcomes.len());
-        let mut success = vec![Vec::new(); c.arms.len()];
-        let mut held = vec![Vec::new(); c.arms.len()];
-        let mut first_error = None;
-        for (job, outcome) in self.jobs.iter().zip(outcomes) {
-            match outcome {
-                Ok((history, rates)) => {
-                    runs.push(RunResult {
-                        arm: job.arm,
-                        history,
-                    });
-                    success[job.arm].push(rates.success);
-                    held[job.arm].push(rates.held);
-                }
-                Err(e) => {
-                    if first_error.is_none() {
-                        first_error = Some(Error::Arm {
-                            label: c.arms[job.arm].label.clone(),
-                            source: Box::new(e),
-                        });
-                    }
-                }
-            }
+            .collect::<Result<_>>()?;
+        let mut success = vec![Vec::new(); config.arms.len()];
+        let mut held = vec![Vec::new(); config.arms.len()];
+        for (r, rate) in result.runs.iter().zip(rates) {
+            success[r.arm].push(rate.success);
+            held[r.arm].push(rate.held);
         }
-        let result = PhaseResult {
-            phase,
-            result: ExperimentResult::from_runs(c.labels(), runs),
-            config: c,
+        Ok([success, held])
+    }
+}
+
+impl Observer for Report {
+    fn on_stage(&self, done: &StageDone<'_>) -> Result<()> {
+        let config = &self.configs[done.stage];
+        let mut state = self.state.lock().unwrap_or_else(|e| e.into_inner());
+        let (result, start) = &mut *state;
+        if let Some(error) = done.error {
+            // the failed phase as far as it got, and the phases before it
+            if let Some(out) = &self.out {
+                let dir = out.join(format!("phase{}", self.curriculum.phases[done.stage]));
+                write_experiment(&dir, config, done.result, Some(error))?;
+                write_curriculum(out, result)?;
+            }
+            return Ok(());
+        }
+        let [success, held] = self.rates(config, done.result)?;
+        let phase = PhaseResult {
+            phase: self.curriculum.phases[done.stage],
+            config: config.clone(),
+            result: done.result.clone(),
             success,
             held,
             wall_s: start.elapsed().as_secs_f64(),
         };
-        Some(match first_error {
-            None => Ok(result),
-            Some(error) => {
-                self.next = self.curriculum.phases.len();
-                Err(Box::new(PhaseFailure {
-                    error,
-                    partial: result,
-                }))
-            }
-        })
+        *start = Instant::now();
+        if let Some(out) = &self.out {
+            write_phase(out, &phase, result)?;
+        }
+        result.phases.push(phase);
+        if let Some(out) = &self.out {
+            write_curriculum(out, result)?;
+        }
+        Ok(())
     }
 }
 
-/// Runs every phase of `curriculum` on `cfg` (see [`Curriculum`]) on the current rayon
-/// pool; `on_progress` gets the episodes played so far. The first error stops it (use
-/// [`Curriculum::next_phase`] to keep the phases finished before it).
+/// A curriculum stopped by an error: the phases that finished, measured, and the error.
+#[derive(Debug)]
+pub struct CurriculumFailure {
+    /// What stopped it (the first error of the phase in (arm, run) order).
+    pub error: Error,
+    /// The phase that failed, as an index into the curriculum's phases.
+    pub stage: usize,
+    /// The phases that finished before it.
+    pub result: CurriculumResult,
+}
+
+/// Runs every phase of `curriculum` on `cfg` on the current rayon pool (see the
+/// [module docs](self)), writing each phase into `out` as it finishes if given;
+/// `observer` sees every generation, run and phase as well. A failed run stops the
+/// curriculum after its phase, with the phases finished before it.
 pub fn run_curriculum(
     cfg: &ExperimentConfig<EnvConfig>,
     curriculum: &CurriculumConfig,
-    on_progress: &(dyn Fn(u64) + Sync),
-) -> Result<CurriculumResult> {
-    let mut runner = Curriculum::new(cfg, curriculum)?;
-    let mut result = runner.empty_result();
-    while let Some(phase) = runner.next_phase(on_progress) {
-        result.phases.push(phase.map_err(|f| f.error)?);
+    out: Option<&Path>,
+    observer: &dyn Observer,
+) -> std::result::Result<CurriculumResult, Box<CurriculumFailure>> {
+    let fail = |error, result| {
+        Box::new(CurriculumFailure {
+            error,
+            stage: 0,
+            result,
+        })
+    };
+    let stages = curriculum
+        .stages(cfg)
+        .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
+    let report = Report::new(cfg, curriculum, out)
+        .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
+    let outcome = run_stages(cfg, &stages, Vec::new(), &(&report, observer));
+    let result = report.into_result();
+    match outcome {
+        Ok(_) => Ok(result),
+        Err(f) => {
+            let ExperimentFailure { error, stage, .. } = *f;
+            Err(Box::new(CurriculumFailure {
+                error,
+                stage,
+                result,
+            }))
+        }
     }
-    Ok(result)
+}
+
+/// The episode budget of `cfg` under `curriculum` over all arms, runs and phases (the
+/// last generation of a phase may overshoot it by less than one population).
+pub fn total_episodes(cfg: &ExperimentConfig<EnvConfig>, curriculum: &CurriculumConfig) -> u64 {
+    (cfg.arms.len() * cfg.runs) as u64 * curriculum.phases.len() as u64 * cfg.episodes
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pgpe::eval::SequentialEvaluator;
+    use pgpe::observe::Progress;
+    use pgpe::train::{RunHistory, train};
 
     /// 1 arm × 2 runs × 8 episodes of 20 steps.
     fn tiny(env: &str) -> ExperimentConfig<EnvConfig> {
@@ -706,49 +755,35 @@ mod tests {
             (bad(vec![1], 0), "curriculum.test_episodes"),
         ] {
             assert_eq!(field(c.validate().unwrap_err()), name, "{c:?}");
-            let err = Curriculum::new(&grasp(), &c).err().unwrap();
-            assert_eq!(field(err), name);
+            assert_eq!(field(c.stages(&grasp()).unwrap_err()), name);
         }
         bad(vec![4, 1], 1).validate().unwrap();
         let cartpole = tiny("{ kind = \"cartpole\" }");
-        let err = Curriculum::new(&cartpole, &two_phases()).err().unwrap();
-        assert_eq!(field(err), "curriculum");
+        assert_eq!(
+            field(two_phases().stages(&cartpole).unwrap_err()),
+            "curriculum"
+        );
         let mut zero_runs = grasp();
         zero_runs.runs = 0;
-        let err = Curriculum::new(&zero_runs, &two_phases()).err().unwrap();
-        assert_eq!(field(err), "runs");
+        assert_eq!(field(two_phases().stages(&zero_runs).unwrap_err()), "runs");
+        let failure = run_curriculum(&cartpole, &two_phases(), None, &()).unwrap_err();
+        assert_eq!(field(failure.error), "curriculum");
     }
 
-    /// The phases without the runner: one strategy per run, one `train` per phase.
+    /// The phases without the runner: one learner per run, one `train` per phase.
     fn by_hand(cfg: &ExperimentConfig<EnvConfig>, c: &CurriculumConfig) -> Vec<Vec<RunHistory>> {
         (0..cfg.runs)
             .map(|run| {
-                let (mut strategy, mut rng) = start_run(cfg, 0, run).unwrap();
+                let mut learner = cfg.learner(0, run).unwrap();
                 c.phases
                     .iter()
-                    .map(|&p| {
-                        let mut pc = cfg.clone();
-                        let EnvConfig::Grasp(g) = &cfg.env else {
-                            panic!("grasp")
-                        };
-                        pc.env = EnvConfig::Grasp(GraspConfig {
-                            phase: p,
-                            ..g.clone()
-                        });
-                        let make: Arc<dyn MakeEnv> = Arc::new(pc.env.clone());
-                        let mut evaluator = SequentialEvaluator::from_arc(&make, &pc.policy);
-                        let seed =
-                            derive_seed(cfg.run_seed(run), Stream::Episode, 1000 + u64::from(p));
-                        train(
-                            strategy.as_mut(),
-                            &mut evaluator,
-                            &pc.train_config(),
-                            run,
-                            seed,
-                            &mut rng,
-                            &mut (),
-                        )
-                        .unwrap()
+                    .enumerate()
+                    .map(|(k, &p)| {
+                        let pc = c.phase_config(cfg, p).unwrap();
+                        let mut evaluator = SequentialEvaluator::new(&pc.env, &pc.policy).unwrap();
+                        learner.stage = k;
+                        learner.seeds = EpisodeSeeds::Stage(1000 + u64::from(p));
+                        train(&mut learner, &mut evaluator, &pc.train_config(), &()).unwrap()
                     })
                     .collect()
             })
@@ -764,15 +799,11 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap();
-            let seen = AtomicU64::new(0);
+            let progress = Progress::new(|_| ());
             let r = pool
-                .install(|| {
-                    run_curriculum(&cfg, &c, &|e| {
-                        seen.fetch_max(e, Ordering::Relaxed);
-                    })
-                })
+                .install(|| run_curriculum(&cfg, &c, None, &progress))
                 .unwrap();
-            (r, seen.into_inner())
+            (r, progress.episodes())
         };
         let (one, seen) = on(1);
         let (two, _) = on(2);
@@ -808,7 +839,7 @@ mod tests {
     #[test]
     fn combined_curves_table_and_files() {
         let cfg = grasp();
-        let result = run_curriculum(&cfg, &two_phases(), &|_| {}).unwrap();
+        let result = run_curriculum(&cfg, &two_phases(), None, &()).unwrap();
         let [c] = &result.combined_curves()[..] else {
             panic!("one arm")
         };
@@ -838,8 +869,17 @@ mod tests {
             assert!(p.final_mean.is_some());
         }
         let dir = tempfile::tempdir().unwrap();
-        write_curriculum(dir.path(), &result).unwrap();
+        let written = run_curriculum(&cfg, &two_phases(), Some(dir.path()), &()).unwrap();
+        assert_eq!(written.phases.len(), 2);
         for f in [SUCCESS_MD, SUCCESS_JSON, CURVES_CSV, CURVES_SVG, CURVES_PNG] {
+            assert!(dir.path().join(f).is_file(), "{f}");
+        }
+        for f in [
+            "best_phase1.json",
+            "best_phase2.json",
+            "phase1/runs.csv",
+            "phase2/best_pgpe.json",
+        ] {
             assert!(dir.path().join(f).is_file(), "{f}");
         }
         let back: SuccessSummary =

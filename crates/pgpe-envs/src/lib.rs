@@ -18,11 +18,10 @@
 //! rapier3d ([`rigid`], the default feature `rigid`); without it the crate builds
 //! without the engine.
 //!
-//! [`curriculum`] (feature `rigid`) runs the paper's grasping curriculum: one strategy
-//! through the four phases, with success rates after each.
+//! [`curriculum`] (feature `rigid`) is the paper's grasping curriculum as stages of the
+//! library's staged runner, with its success-rate report.
 //!
 //! [`render`] draws a learned controller's episode (GIF and PNG strip).
-//! [`evaluate`] plays it on many fresh episodes (returns, and grasping success rates).
 //!
 //! [`testing`] holds the conformance checks every environment passes.
 //!
@@ -54,7 +53,6 @@ pub mod cartpole;
 pub mod config;
 #[cfg(feature = "rigid")]
 pub mod curriculum;
-pub mod evaluate;
 pub mod flexcube;
 pub mod render;
 #[cfg(feature = "rigid")]

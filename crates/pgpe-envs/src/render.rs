@@ -21,6 +21,7 @@
 use std::path::{Path, PathBuf};
 
 use pgpe::env::Env;
+use pgpe::eval::{Scratch, rollout};
 use pgpe::policy::PolicySpec;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -59,7 +60,7 @@ impl SavedController {
         use pgpe::env::MakeEnv;
         self.env.validate()?;
         self.policy.validate()?;
-        let env = self.env.make();
+        let env = self.env.make()?;
         let p = self
             .policy
             .num_params(env.observation_space().dim(), env.action_space().dim());
@@ -152,31 +153,28 @@ impl Trace {
     }
 }
 
-/// Plays one episode of `env` with `saved`'s controller from `env.reset(seed)`, calling
-/// `record(env)` after the reset and after every step; returns (return, steps).
+/// Plays one episode of `env` with `saved`'s controller from `env.reset(seed)` through
+/// [`rollout`], calling `record(env)` after the reset and after every step; returns
+/// (return, steps).
 pub(crate) fn play<E: Env>(
     env: &mut E,
     saved: &SavedController,
     seed: u64,
-    mut record: impl FnMut(&E),
+    record: impl FnMut(&E),
 ) -> (f64, u32) {
     let (o, a) = (env.observation_space().dim(), env.action_space().dim());
     let mut policy = saved.policy.build(o, a);
-    let (mut obs, mut act) = (vec![0.0; o], vec![0.0; a]);
-    policy.reset();
-    env.reset(Some(seed), &mut obs);
-    record(env);
-    let (mut ret, mut steps) = (0.0, 0);
-    loop {
-        policy.act(&saved.center, &obs, &mut act);
-        let t = env.step(&act, &mut obs);
-        ret += t.reward;
-        steps += 1;
-        record(env);
-        if t.done() {
-            return (ret, steps);
-        }
-    }
+    let mut scratch = Scratch::for_env(env);
+    let episode = rollout(
+        env,
+        policy.as_mut(),
+        &saved.center,
+        seed,
+        None,
+        &mut scratch,
+        record,
+    );
+    (episode.ret, episode.steps)
 }
 
 fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)> {

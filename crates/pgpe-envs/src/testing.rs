@@ -126,7 +126,7 @@ pub fn check_config(make: &dyn MakeEnv) {
     if let Err(e) = make.validate() {
         panic!("{label}: configuration does not validate: {e}");
     }
-    let env = make.make();
+    let env = make.make().expect("the configuration makes an environment");
     for (name, space) in [
         ("observation", env.observation_space()),
         ("action", env.action_space()),
@@ -161,13 +161,19 @@ pub fn check_seeded_reset_reproducible(make: &dyn MakeEnv, seed: u64) {
             ]
         })
     };
-    let first = run(make.make().as_mut());
-    let second = run(make.make().as_mut());
+    let first = run(make
+        .make()
+        .expect("the configuration makes an environment")
+        .as_mut());
+    let second = run(make
+        .make()
+        .expect("the configuration makes an environment")
+        .as_mut());
     assert!(
         first == second,
         "{label}: two fresh environments differ from seed {seed}"
     );
-    let mut used = make.make();
+    let mut used = make.make().expect("the configuration makes an environment");
     run_episode(used.as_mut(), Some(seed ^ 0x5eed), Actions::Uniform(1));
     assert!(
         run(used.as_mut()) == first,
@@ -184,7 +190,7 @@ pub fn check_seeded_reset_reproducible(make: &dyn MakeEnv, seed: u64) {
 /// On the first violation.
 pub fn check_observations_and_rewards(make: &dyn MakeEnv, seed: u64, episodes: u64) {
     let label = make.label();
-    let mut env = make.make();
+    let mut env = make.make().expect("the configuration makes an environment");
     let space = env.observation_space().clone();
     for i in 0..episodes {
         let episode_seed = derive_seed(seed, Stream::Episode, i);
@@ -218,7 +224,7 @@ pub fn check_observations_and_rewards(make: &dyn MakeEnv, seed: u64, episodes: u
 /// On the first violation.
 pub fn check_episode_end(make: &dyn MakeEnv, seed: u64, episodes: u64) {
     let label = make.label();
-    let mut env = make.make();
+    let mut env = make.make().expect("the configuration makes an environment");
     let max_steps = env.max_steps() as usize;
     for i in 0..episodes {
         let episode_seed = derive_seed(seed, Stream::Episode, i);

@@ -18,8 +18,9 @@ fn both_columns_of_algorithm_1_learn_to_balance() {
         env: EnvConfig::default(),
         policy: PolicySpec::default(),
         arms: pgpe::testing::sys_and_no_sys(),
+        log: None,
     };
-    let result = run_experiment(&cfg, &|_| {}).unwrap();
+    let result = run_experiment(&cfg, &()).unwrap();
     for curve in &result.curves {
         let first = curve.mean[0];
         let last = *curve.mean.last().unwrap();

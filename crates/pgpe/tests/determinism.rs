@@ -19,6 +19,7 @@ fn config() -> ExperimentConfig<Quadratic> {
         env: Quadratic::new(vec![0.5, -0.5, 2.0]),
         policy: PolicySpec::default(),
         arms: sys_and_no_sys(),
+        log: None,
     }
 }
 
@@ -122,6 +123,7 @@ fn a_nan_return_stops_the_run_naming_run_and_episode() {
             label: "PGPE".into(),
             strategy: StrategyConfig::default(),
         }],
+        log: None,
     };
     let failure = run_experiment(&cfg, &()).unwrap_err();
     let msg = failure.error.to_string();

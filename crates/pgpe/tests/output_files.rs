@@ -54,6 +54,7 @@ fn config() -> ExperimentConfig<Sphere> {
                 strategy,
             })
             .collect(),
+        log: None,
     }
 }
 

@@ -88,15 +88,12 @@
 //! 2. PyBrain, `rl/environments/ode/models/ccrlGlas.xode`, `tasks/ccrl.py` (reference
 //!    spec §3.4.3); M. Buss, S. Hirche (2008), CCRL, TU München.
 
-use pgpe::env::{BoxSpace, Env, Transition};
-use pgpe::policy::PolicySpec;
+use pgpe::env::{BoxSpace, Env, Metric, Transition};
 use pgpe::rng::{Rng, rng_from_seed, standard_normal};
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use super::{Material, Motion, Part, Scene, Servo, Shape};
-use crate::config::EnvConfig;
-use crate::evaluate::evaluate_params;
 
 /// Joints (actions, sensors).
 pub const JOINTS: usize = 8;
@@ -528,7 +525,28 @@ impl Env for Grasp {
     fn max_return(&self) -> Option<f64> {
         Some(4.0)
     }
+
+    /// `success` ([`Grasp::success`]) and `held` ([`Grasp::holding`]) at the end of the
+    /// episode, 1 or 0.
+    fn episode_metrics(&self) -> Vec<Metric> {
+        let flag = |b: bool| if b { 1.0 } else { 0.0 };
+        vec![
+            Metric {
+                name: SUCCESS,
+                value: flag(self.success()),
+            },
+            Metric {
+                name: HELD,
+                value: flag(self.holding()),
+            },
+        ]
+    }
 }
+
+/// The name of the success flag among a grasping episode's metrics.
+pub const SUCCESS: &str = "success";
+/// The name of the held-at-the-end flag among a grasping episode's metrics.
+pub const HELD: &str = "held";
 
 /// Reward of one step before the 1/N scaling: approach 1 − min(d, 10)/10, ½ per finger
 /// touching the object, and 2·clamp(ℓ, 0, 1) while the object is within [`CARRY`] of
@@ -541,39 +559,6 @@ pub fn reward(d: f64, touching: [bool; 2], lift: f64) -> f64 {
         0.0
     };
     1.0 - d.min(10.0) / 10.0 + touch + carried
-}
-
-/// Outcome rates of a controller over test episodes ([`grasp_rates`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct GraspRates {
-    /// Fraction of episodes that end in a [success](Grasp::success): held and lifted.
-    pub success: f64,
-    /// Fraction of episodes that end with both fingers on the object
-    /// ([`Grasp::holding`]), lifted or not: how often the controller grips at all.
-    pub held: f64,
-}
-
-/// The outcome rates of `episodes` episodes, reset with seeds `seed`, `seed + 1`, …, of
-/// `policy` with parameters `params` (episodes = 0 gives zero rates): the flags of
-/// [`evaluate`](crate::evaluate), which plays the episodes.
-pub fn grasp_rates(
-    config: &GraspConfig,
-    policy: &PolicySpec,
-    params: &[f64],
-    seed: u64,
-    episodes: u64,
-) -> pgpe::Result<GraspRates> {
-    config.validate()?;
-    if episodes == 0 {
-        return Ok(GraspRates::default());
-    }
-    let env = EnvConfig::Grasp(config.clone());
-    let eval = evaluate_params(&env, policy, params, seed, episodes, &|| ())?;
-    // Every grasping episode carries both flags, so the rates are always there.
-    Ok(GraspRates {
-        success: eval.success_rate().unwrap_or(0.0),
-        held: eval.held_rate().unwrap_or(0.0),
-    })
 }
 
 #[cfg(test)]

@@ -1,5 +1,8 @@
 //! # Evaluation: returns from parameter vectors
 //!
+//! [`fresh`] plays one parameter vector without exploration on many fresh episodes (what
+//! `pgpe eval` reports).
+//!
 //! [`rollout`] plays one episode; an [`Evaluator`] plays one episode per candidate of a
 //! [`Population`], each with its own episode seed, and writes the returns in order.
 //! Because every episode resets its environment with its own seed and its policy state,
@@ -13,8 +16,10 @@
 //! from `derive_seed(seed, ActionNoise, 0)` of its episode seed, so scores too are
 //! independent of the thread count.
 
+pub mod fresh;
 mod parallel;
 
+pub use fresh::{Evaluation, evaluate_fresh};
 pub use parallel::RayonEvaluator;
 
 use rand::RngExt;

@@ -99,6 +99,13 @@ pub struct ExperimentConfig<E> {
     pub policy: PolicySpec,
     /// The compared strategies.
     pub arms: Vec<Arm>,
+    /// A per-generation log to write: JSON lines with arm, run, stage, generation,
+    /// episodes, mean and best return, mean σ, centre norm and seconds
+    /// ([`crate::observe::JsonLog`]); a relative path lies inside the output folder
+    /// (default: none). It does not change any result, and a resumed experiment may set
+    /// or drop it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub log: Option<std::path::PathBuf>,
 }
 
 impl<E> ExperimentConfig<E> {
@@ -555,6 +562,7 @@ mod tests {
             env: Quadratic::new(vec![0.5, -1.0]),
             policy: PolicySpec::default(),
             arms: crate::testing::sys_and_no_sys(),
+            log: None,
         }
     }
 

@@ -228,6 +228,7 @@ mod tests {
             env: [f64::NAN, 1.5, f64::NEG_INFINITY],
             policy: cfg.policy,
             arms: cfg.arms,
+            log: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("summary.json");

@@ -112,6 +112,7 @@ pub(crate) mod tests {
                     strategy: StrategyConfig::default(),
                 })
                 .collect(),
+            log: None,
         };
         let mut runs = Vec::new();
         for arm in 0..2 {
