@@ -133,6 +133,34 @@ fn train_json_reports_the_run() {
 }
 
 #[test]
+fn train_prints_the_center_only_when_asked() {
+    let args = ["train", "--episodes", "40", "--seed", "3", "--quiet"];
+    let plain = ok(&pgpe(&args));
+    assert_eq!(plain.lines().count(), 1, "{plain}");
+    assert!(!plain.contains("center"), "{plain}");
+    let asked = ok(&pgpe(&[&args[..], &["--print-center"]].concat()));
+    let lines: Vec<&str> = asked.lines().collect();
+    assert_eq!(lines.len(), 2, "{asked}");
+    for first in [plain.as_str(), lines[0]] {
+        assert!(
+            first.starts_with("pgpe on cartpole: 40 episodes in "),
+            "{first}"
+        );
+    }
+    let center = lines[1]
+        .strip_prefix("center = [")
+        .unwrap()
+        .strip_suffix(']')
+        .unwrap();
+    assert_eq!(center.split(", ").count(), 4, "{center}");
+    assert!(
+        center
+            .split(", ")
+            .all(|v| v.parse::<f64>().unwrap().is_finite())
+    );
+}
+
+#[test]
 fn list_prints_every_default_as_toml() {
     let o = pgpe(&["list"]);
     assert!(o.status.success(), "{}", stderr(&o));

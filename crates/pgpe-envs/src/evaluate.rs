@@ -17,11 +17,11 @@ use pgpe::Result;
 use pgpe::env::{Env, MakeEnv};
 use pgpe::eval::{Scratch, rollout};
 use pgpe::experiment::mean_std;
+use pgpe::output::SavedController;
 use pgpe::policy::{Policy, PolicySpec};
 use rayon::prelude::*;
 
 use crate::config::EnvConfig;
-use crate::render::SavedController;
 #[cfg(feature = "rigid")]
 use crate::rigid::arm::Grasp;
 
@@ -145,7 +145,7 @@ impl Player {
 /// (see the [module docs](self)), calling `on_episode` after each. Fails if `saved` does
 /// not [validate](SavedController::validate) or `episodes` is 0.
 pub fn evaluate(
-    saved: &SavedController,
+    saved: &SavedController<EnvConfig>,
     seed: u64,
     episodes: u64,
     on_episode: &(dyn Fn() + Sync),

@@ -21,63 +21,16 @@
 use std::path::{Path, PathBuf};
 
 use pgpe::env::Env;
-use pgpe::policy::PolicySpec;
 use plotters::coord::Shift;
 use plotters::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use crate::config::EnvConfig;
 use crate::flexcube::{EDGES, FlexCube, SPRINGS};
 use crate::ship::{ON_COURSE, Ship};
 
-/// A trained controller and the configuration that produced it: what `pgpe train
-/// --save FILE` writes as JSON.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SavedController {
-    /// The environment.
-    pub env: EnvConfig,
-    /// The controller.
-    pub policy: PolicySpec,
-    /// The experiment seed of the training run (also the default replay seed).
-    pub seed: u64,
-    /// The run index within its experiment (0 for `pgpe train`).
-    #[serde(default)]
-    pub run: usize,
-    /// The strategy's final centre μ: the controller's parameters.
-    pub center: Vec<f64>,
-    /// The run's final mean return (mean of its last episodes), if finite.
-    pub final_mean: Option<f64>,
-    /// Episodes the run played.
-    pub episodes: u64,
-}
-
-impl SavedController {
-    /// Checks that the environment and controller validate and that `center` has the
-    /// controller's parameter count; errors name `env.*`, `policy.*` or `center`.
-    pub fn validate(&self) -> pgpe::Result<()> {
-        use pgpe::env::MakeEnv;
-        self.env.validate()?;
-        self.policy.validate()?;
-        let env = self.env.make();
-        let p = self
-            .policy
-            .num_params(env.observation_space().dim(), env.action_space().dim());
-        if self.center.len() != p {
-            return Err(pgpe::Error::invalid(
-                "center",
-                format!(
-                    "has {} values but the controller needs {p}",
-                    self.center.len()
-                ),
-            ));
-        }
-        if self.center.iter().any(|v| !v.is_finite()) {
-            return Err(pgpe::Error::invalid("center", "has a non-finite value"));
-        }
-        Ok(())
-    }
-}
+/// A trained controller of one of this crate's environments: what `pgpe train --save
+/// FILE` writes as JSON ([`pgpe::output::SavedController`]).
+pub type SavedController = pgpe::output::SavedController<EnvConfig>;
 
 /// How many frames and how large.
 #[derive(Clone, Debug, PartialEq)]

@@ -19,7 +19,8 @@
 //! | fast PGPE (ClipUp, centred ranks, f32, counter-based noise, materialised or streamed) | [`fast`] |
 //! | one run: the training loop and its learning curve | [`train`] |
 //! | experiments: arms × runs, curves | [`experiment`] |
-//! | CSV / JSON / SVG+PNG output | [`output`] |
+//! | CSV / JSON / SVG+PNG output, saved controllers, each arm's best run | [`output`] |
+//! | timing the optimiser, environment steps per second | [`bench`] |
 //! | seeded randomness | [`rng`] |
 //! | toy tasks for tests and examples | [`testing`] |
 //!
@@ -39,6 +40,7 @@
 //! # Ok::<(), pgpe::Error>(())
 //! ```
 
+pub mod bench;
 pub mod env;
 pub mod error;
 pub mod eval;

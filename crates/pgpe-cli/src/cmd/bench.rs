@@ -1,25 +1,21 @@
 //! `pgpe bench`: the optimiser's own cost (ask + tell of [`pgpe::fast::FastPgpe`] on the
-//! sphere) and environment steps per second.
+//! sphere) and environment steps per second, measured by [`pgpe::bench`].
 //!
 //! `bench optimizer --peers-json` speaks the JSON-lines protocol of
 //! `shared/bench/peers/README.md`: for every cell of `PEERS_SIZES` and every variant
 //! (1 thread / all threads × materialised / streamed) it re-executes this binary, so
 //! that each variant's peak RSS (VmHWM) is its own.
 
-use std::hint::black_box;
 use std::path::Path;
 use std::process::Command;
-use std::sync::Mutex;
-use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand, ValueEnum};
-use pgpe::env::MakeEnv;
-use pgpe::eval::{Scratch, rollout};
-use pgpe::fast::{FastPgpe, FastPgpeConfig};
-use pgpe::rng::{Stream, derive_seed, rng_from_seed, standard_normal};
+use pgpe::bench::{
+    Mode as BenchMode, Reps, RolloutBench, available_threads, load1, peak_rss_mb, thread_counts,
+    time_optimizer, variant,
+};
 use pgpe_envs::EnvConfig;
-use rayon::prelude::*;
 use serde_json::json;
 
 use super::with_threads;
@@ -48,11 +44,11 @@ enum Mode {
     Streamed,
 }
 
-impl Mode {
-    fn name(self) -> &'static str {
-        match self {
-            Mode::Materialised => "materialised",
-            Mode::Streamed => "streamed",
+impl From<Mode> for BenchMode {
+    fn from(mode: Mode) -> Self {
+        match mode {
+            Mode::Materialised => BenchMode::Materialised,
+            Mode::Streamed => BenchMode::Streamed,
         }
     }
 }
@@ -101,16 +97,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
     }
 }
 
-/// The repetition settings of the peers' harness (environment, with its defaults).
-#[derive(Clone, Copy, Debug)]
-struct Reps {
-    warmup: usize,
-    min_reps: usize,
-    max_reps: usize,
-    budget_s: f64,
-    large_reps: usize,
-}
-
+/// An environment variable parsed as `T`, or `default` when unset or blank.
 fn env_or<T: std::str::FromStr>(name: &str, default: T) -> Result<T> {
     match std::env::var(name) {
         Ok(v) if !v.trim().is_empty() => v
@@ -121,194 +108,25 @@ fn env_or<T: std::str::FromStr>(name: &str, default: T) -> Result<T> {
     }
 }
 
-impl Reps {
-    fn from_env() -> Result<Self> {
-        Ok(Reps {
-            warmup: env_or("PEERS_WARMUP", 2)?,
-            min_reps: env_or("PEERS_MIN_REPS", 5)?,
-            max_reps: env_or("PEERS_MAX_REPS", 200)?,
-            budget_s: env_or("PEERS_BUDGET_S", 3.0)?,
-            large_reps: env_or("PEERS_LARGE_REPS", 3)?,
-        })
-    }
-}
-
-/// Median of a non-empty sample, in milliseconds.
-fn median_ms(xs: &mut [f64]) -> f64 {
-    xs.sort_unstable_by(f64::total_cmp);
-    let n = xs.len();
-    1e3 * if n % 2 == 1 {
-        xs[n / 2]
-    } else {
-        0.5 * (xs[n / 2 - 1] + xs[n / 2])
-    }
-}
-
-/// Peak resident set size of this process (VmHWM of /proc/self/status), in MB.
-fn peak_rss_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
-}
-
-fn load1() -> Option<f64> {
-    std::fs::read_to_string("/proc/loadavg")
-        .ok()?
-        .split_whitespace()
-        .next()?
-        .parse()
-        .ok()
-}
-
-/// The sphere's fitness (maximised: −Σx²), in f64.
-fn neg_sphere(x: &[f32]) -> f64 {
-    -x.iter().map(|&v| f64::from(v * v)).sum::<f64>()
-}
-
-/// Cells with fewer population entries than this generate streamed candidates on the
-/// calling thread (the library's own threshold for its parallel loops).
-const PARALLEL_MIN: usize = 1 << 15;
-
-/// Median ask, tell, ask+tell times (ms) and repetitions of one cell.
-struct Timing {
-    ask_ms: f64,
-    tell_ms: f64,
-    gen_ms: f64,
-    eval_ms: f64,
-    reps: usize,
-}
-
-/// One generation: (ask, eval, tell) seconds.
-type GenFn<'a> = dyn FnMut() -> Result<(f64, f64, f64)> + 'a;
-
-/// The peers' timing protocol: warm-up, calibration, clamp(budget/t, min, max) timed
-/// generations; cells with N·P ≥ 5·10⁷ get one warm-up and exactly `large_reps`.
-fn time_cell(n: usize, p: usize, reps: Reps, one: &mut GenFn<'_>) -> Result<Timing> {
-    let large = (n * p) as f64 >= 5e7;
-    let warmup = if large {
-        reps.warmup.min(1)
-    } else {
-        reps.warmup
-    };
-    for _ in 0..warmup {
-        one()?;
-    }
-    let count = if large {
-        reps.large_reps
-    } else {
-        let (a, _, t) = one()?;
-        let per_gen = (a + t).max(1e-9);
-        ((reps.budget_s / per_gen) as usize).clamp(reps.min_reps, reps.max_reps.max(1))
-    };
-    let (mut asks, mut evals, mut tells, mut gens) = (vec![], vec![], vec![], vec![]);
-    for _ in 0..count.max(1) {
-        let (a, e, t) = one()?;
-        asks.push(a);
-        evals.push(e);
-        tells.push(t);
-        gens.push(a + t);
-    }
-    Ok(Timing {
-        ask_ms: median_ms(&mut asks),
-        tell_ms: median_ms(&mut tells),
-        gen_ms: median_ms(&mut gens),
-        eval_ms: median_ms(&mut evals),
-        reps: gens.len(),
+/// The repetition settings of the peers' harness: the environment's `PEERS_*`, with
+/// [`Reps::default`] for those unset.
+fn reps_from_env() -> Result<Reps> {
+    let d = Reps::default();
+    Ok(Reps {
+        warmup: env_or("PEERS_WARMUP", d.warmup)?,
+        min_reps: env_or("PEERS_MIN_REPS", d.min_reps)?,
+        max_reps: env_or("PEERS_MAX_REPS", d.max_reps)?,
+        budget_s: env_or("PEERS_BUDGET_S", d.budget_s)?,
+        large_reps: env_or("PEERS_LARGE_REPS", d.large_reps)?,
     })
 }
 
-/// Times one cell in this process (on the current rayon pool).
-fn time_optimizer(n: usize, p: usize, mode: Mode, reps: Reps) -> Result<Timing> {
-    let cfg = FastPgpeConfig {
-        popsize: p,
-        ..FastPgpeConfig::default()
-    };
-    if n == 0 {
-        anyhow::bail!("--dim: must be at least 1");
-    }
-    let mut es = FastPgpe::new(cfg, &vec![1.0; n], 0)?;
-    let mut fitness = vec![0.0; p];
-    match mode {
-        Mode::Materialised => {
-            let mut pop = es.new_population();
-            time_cell(n, p, reps, &mut || {
-                let t0 = Instant::now();
-                es.ask(&mut pop)?;
-                let t1 = Instant::now();
-                fitness
-                    .par_iter_mut()
-                    .zip(pop.par_chunks(n))
-                    .for_each(|(f, x)| *f = neg_sphere(x));
-                let t2 = Instant::now();
-                es.tell_population(&pop, &fitness)?;
-                let t3 = Instant::now();
-                Ok((
-                    (t1 - t0).as_secs_f64(),
-                    (t2 - t1).as_secs_f64(),
-                    (t3 - t2).as_secs_f64(),
-                ))
-            })
-        }
-        Mode::Streamed => {
-            // One pair of candidate buffers per pool thread (plus one for an outside
-            // caller): memory O(threads · dim).
-            let slots: Vec<Mutex<Vec<f32>>> = (0..=rayon::current_num_threads())
-                .map(|_| Mutex::new(vec![0.0; 2 * n]))
-                .collect();
-            let slot = || {
-                let i = rayon::current_thread_index().unwrap_or(slots.len() - 1);
-                slots[i].lock().unwrap_or_else(|e| e.into_inner())
-            };
-            time_cell(n, p, reps, &mut || {
-                let t0 = Instant::now();
-                let cands = es.ask_streamed();
-                let make = |k: usize| {
-                    let mut buf = slot();
-                    let (plus, minus) = buf.split_at_mut(n);
-                    cands.fill_pair(k, plus, minus);
-                    black_box(&*buf);
-                };
-                // Small cells on the calling thread (a rayon hand-off costs more).
-                if n * p >= PARALLEL_MIN {
-                    (0..p / 2).into_par_iter().for_each(make);
-                } else {
-                    (0..p / 2).for_each(make);
-                }
-                let t1 = Instant::now();
-                // The evaluation regenerates each candidate (untimed, like the sphere).
-                fitness.par_chunks_mut(2).enumerate().for_each(|(k, f)| {
-                    let mut buf = slot();
-                    let (plus, minus) = buf.split_at_mut(n);
-                    cands.fill_pair(k, plus, minus);
-                    f[0] = neg_sphere(plus);
-                    f[1] = neg_sphere(minus);
-                });
-                let t2 = Instant::now();
-                es.tell(&fitness)?;
-                let t3 = Instant::now();
-                Ok((
-                    (t1 - t0).as_secs_f64(),
-                    (t2 - t1).as_secs_f64(),
-                    (t3 - t2).as_secs_f64(),
-                ))
-            })
-        }
-    }
-}
-
-fn variant(mode: Mode, threads: usize) -> String {
-    let t = if threads == 1 {
-        "1 thread".to_string()
-    } else {
-        format!("{threads} threads")
-    };
-    format!("ClipUp f32 {}, {t}", mode.name())
-}
-
 fn optimizer(a: &OptimizerArgs) -> Result<()> {
-    let reps = Reps::from_env()?;
-    let (n, p, mode) = (a.dim, a.popsize, a.mode);
+    let reps = reps_from_env()?;
+    let (n, p, mode) = (a.dim, a.popsize, BenchMode::from(a.mode));
+    if n == 0 {
+        bail!("--dim: must be at least 1");
+    }
     let (threads, timing) = with_threads(a.threads, || {
         (
             rayon::current_num_threads(),
@@ -349,13 +167,9 @@ fn peers_json() -> Result<()> {
         .filter(|s| !s.trim().is_empty())
         .unwrap_or_else(|| "100x100,10000x200,1000000x256".to_string());
     let all = match env_or("PEERS_THREADS", 0usize)? {
-        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        0 => available_threads(),
         t => t,
     };
-    let mut thread_counts = vec![1];
-    if all > 1 {
-        thread_counts.push(all);
-    }
     let exe = std::env::current_exe().context("locating the pgpe binary")?;
     for cell in sizes.split(',').map(str::trim).filter(|c| !c.is_empty()) {
         let (n, p) = cell
@@ -368,8 +182,8 @@ fn peers_json() -> Result<()> {
                 ))
             })
             .with_context(|| format!("PEERS_SIZES: cannot parse cell {cell:?} (want NxP)"))?;
-        for mode in [Mode::Materialised, Mode::Streamed] {
-            for &t in &thread_counts {
+        for mode in BenchMode::ALL {
+            for t in thread_counts(all) {
                 run_cell(&exe, n, p, mode, t)?;
             }
         }
@@ -377,7 +191,7 @@ fn peers_json() -> Result<()> {
     Ok(())
 }
 
-fn run_cell(exe: &Path, n: usize, p: usize, mode: Mode, threads: usize) -> Result<()> {
+fn run_cell(exe: &Path, n: usize, p: usize, mode: BenchMode, threads: usize) -> Result<()> {
     let out = Command::new(exe)
         .args(["bench", "optimizer", "--cell-json", "--mode", mode.name()])
         .args(["--dim", &n.to_string(), "--popsize", &p.to_string()])
@@ -400,25 +214,11 @@ fn rollout_bench(a: &RolloutArgs) -> Result<()> {
         toml::from_str(&format!("kind = {:?}", a.env)).map_err(|e: toml::de::Error| {
             anyhow::anyhow!("--env {:?}: {}", a.env, e.message().trim())
         })?;
-    env.validate()?;
     let spec = env.default_policy();
-    let probe = env.make();
-    let (obs, act) = (probe.observation_space().dim(), probe.action_space().dim());
-    let dim = spec.num_params(obs, act);
-    // 64 controllers drawn as fig01 does (μ_init ~ N(0, 1)), cycled over episodes.
-    let mut rng = rng_from_seed(7);
-    let params: Vec<Vec<f64>> = (0..64)
-        .map(|_| (0..dim).map(|_| standard_normal(&mut rng)).collect())
-        .collect();
-    let all = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut counts = vec![1];
-    if all > 1 {
-        counts.push(all);
-    }
-    for threads in counts {
-        let steps_per_s = with_threads(Some(threads), || {
-            steps_per_second(&env, &spec, &params, threads, a.seconds)
-        })?;
+    let bench = RolloutBench::new(&env, &spec)?;
+    for threads in thread_counts(available_threads()) {
+        let steps_per_s =
+            with_threads(Some(threads), || bench.steps_per_second(threads, a.seconds))?;
         if a.json {
             println!(
                 "{}",
@@ -432,37 +232,4 @@ fn rollout_bench(a: &RolloutArgs) -> Result<()> {
         }
     }
     Ok(())
-}
-
-/// Steps per second of `threads` workers, each with its own environment and policy,
-/// playing episodes for about `seconds`.
-fn steps_per_second(
-    env: &EnvConfig,
-    spec: &pgpe::policy::PolicySpec,
-    params: &[Vec<f64>],
-    threads: usize,
-    seconds: f64,
-) -> f64 {
-    let start = Instant::now();
-    let steps: u64 = (0..threads)
-        .into_par_iter()
-        .map(|w| {
-            let mut e = env.make();
-            let mut policy = spec.build(e.observation_space().dim(), e.action_space().dim());
-            let mut scratch = Scratch::for_env(e.as_ref());
-            let (mut steps, mut episode) = (0u64, 0u64);
-            while start.elapsed().as_secs_f64() < seconds {
-                for _ in 0..64 {
-                    let seed = derive_seed(w as u64, Stream::Episode, episode);
-                    let theta = &params[(episode % params.len() as u64) as usize];
-                    steps += u64::from(
-                        rollout(e.as_mut(), policy.as_mut(), theta, seed, &mut scratch).steps,
-                    );
-                    episode += 1;
-                }
-            }
-            steps
-        })
-        .sum();
-    steps as f64 / start.elapsed().as_secs_f64()
 }

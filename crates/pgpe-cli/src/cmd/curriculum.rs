@@ -12,10 +12,8 @@ use std::path::Path;
 
 use anyhow::Result;
 use pgpe::experiment::RunResult;
-use pgpe::output::write_experiment;
+use pgpe::output::{SavedController, save_best_runs, write_experiment};
 use pgpe_envs::curriculum::{Curriculum, CurriculumResult, PhaseResult, write_curriculum};
-
-use super::run::{save_best_runs, saved_controller};
 
 /// Writes `out/phaseP/` and `out/best_phaseP.json` of a phase that finished; `before`
 /// holds the phases finished before it.
@@ -28,7 +26,7 @@ fn write_phase(out: &Path, phase: &PhaseResult, before: &CurriculumResult) -> Re
     save_best_runs(&dir, &phase.config, &phase.result, &episodes)?;
     if let Some(r) = phase.best_run() {
         let path = out.join(format!("best_phase{}.json", phase.phase));
-        super::render::save(&path, &saved_controller(&phase.config, r, episodes(r)))?;
+        SavedController::of_run(&phase.config, r, episodes(r)).save(&path)?;
     }
     Ok(())
 }

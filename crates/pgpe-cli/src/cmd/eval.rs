@@ -10,9 +10,10 @@ use std::path::PathBuf;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use pgpe_envs::evaluate::{Evaluation, evaluate};
+use pgpe_envs::render::SavedController;
 use serde_json::json;
 
-use super::{progress_bar, render, with_threads};
+use super::{progress_bar, with_threads};
 
 /// Arguments of `pgpe eval`.
 #[derive(Args, Debug)]
@@ -46,7 +47,7 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes: must be at least 1");
     }
-    let saved = render::load(&args.file)?;
+    let saved = SavedController::load(&args.file)?;
     let seed = args.seed.unwrap_or(saved.seed);
     // Open the CSV before playing, so a bad path fails before the work, not after it.
     let csv_out = match &args.csv {

@@ -1,10 +1,11 @@
-//! `pgpe render FILE --out DIR [--seed S]`: replay a saved controller for one episode and
-//! draw it (an animated GIF and a PNG strip of frames), and the saving side of it
-//! (`pgpe train --save FILE`, an experiment's `best_<arm>.json`).
+//! `pgpe render FILE --out DIR [--seed S]`: replay a saved controller
+//! ([`pgpe_envs::render::SavedController`], written by `pgpe train --save FILE` and as an
+//! experiment's `best_<arm>.json`) for one episode and draw it (an animated GIF and a PNG
+//! strip of frames).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result};
 use clap::Args;
 use pgpe_envs::render::{RenderOptions, SavedController, render};
 
@@ -27,21 +28,9 @@ pub struct RenderArgs {
     strip: usize,
 }
 
-/// Writes `saved` to `path` as pretty JSON (floats read back bit for bit).
-pub fn save(path: &Path, saved: &SavedController) -> Result<()> {
-    let text = serde_json::to_string_pretty(saved)?;
-    std::fs::write(path, text + "\n").with_context(|| format!("{}", path.display()))
-}
-
-/// Reads a saved controller; errors name the file (and line).
-pub fn load(path: &Path) -> Result<SavedController> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
-    serde_json::from_str(&text).map_err(|e| anyhow!("{}: {e}", path.display()))
-}
-
 /// Replays and draws.
 pub fn run(args: RenderArgs) -> Result<()> {
-    let saved = load(&args.file)?;
+    let saved = SavedController::load(&args.file)?;
     let seed = args.seed.unwrap_or(saved.seed);
     let options = RenderOptions {
         frames: args.frames,
@@ -60,34 +49,4 @@ pub fn run(args: RenderArgs) -> Result<()> {
         out.panels
     );
     Ok(())
-}
-
-/// The file-name form of an arm label: lower case, runs of other characters as one `-`
-/// (`"PGPE (SyS)"` → `pgpe-sys`).
-pub fn slug(label: &str) -> String {
-    let mut s = String::new();
-    for c in label.chars() {
-        if c.is_ascii_alphanumeric() {
-            s.push(c.to_ascii_lowercase());
-        } else if !s.is_empty() && !s.ends_with('-') {
-            s.push('-');
-        }
-    }
-    while s.ends_with('-') {
-        s.pop();
-    }
-    if s.is_empty() { "arm".into() } else { s }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn slugs() {
-        assert_eq!(slug("PGPE (SyS)"), "pgpe-sys");
-        assert_eq!(slug("v1 SyS norm 2"), "v1-sys-norm-2");
-        assert_eq!(slug("  ES!"), "es");
-        assert_eq!(slug("()"), "arm");
-    }
 }

@@ -3,17 +3,16 @@
 //! ([`pgpe::output::RunStore`]) as it finishes, and `--resume` finishes an interrupted
 //! experiment from there.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pgpe::experiment::{ExperimentResult, RunResult, resume_experiment};
-use pgpe::output::{RunStore, write_experiment};
+use pgpe::experiment::resume_experiment;
+use pgpe::output::{RunStore, save_best_runs, write_experiment};
 use pgpe_envs::curriculum::Curriculum;
-use pgpe_envs::render::SavedController;
 
-use crate::config::{Experiment, load_experiment};
+use crate::config::load_experiment;
 
 /// Arguments of `pgpe run`.
 #[derive(Args, Debug)]
@@ -44,46 +43,6 @@ pub struct RunArgs {
     /// counts the missing runs.
     #[arg(long)]
     resume: bool,
-}
-
-/// The run with the highest finite final mean among `runs` (the last of equals).
-pub(super) fn best_run<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Option<&'a RunResult> {
-    runs.into_iter()
-        .filter(|r| r.history.final_value().is_finite())
-        .max_by(|a, b| a.history.final_value().total_cmp(&b.history.final_value()))
-}
-
-/// The controller of run `r` of `cfg` as `pgpe render` reads it; `episodes` is what the
-/// run played to get there.
-pub(super) fn saved_controller(cfg: &Experiment, r: &RunResult, episodes: u64) -> SavedController {
-    let final_mean = r.history.final_value();
-    SavedController {
-        env: cfg.env.clone(),
-        policy: cfg.policy.clone(),
-        seed: cfg.seed,
-        run: r.history.run,
-        center: r.history.final_center.clone(),
-        final_mean: final_mean.is_finite().then_some(final_mean),
-        episodes,
-    }
-}
-
-/// Writes `best_<arm>.json` per arm into `out`: the final center of the arm's run with
-/// the highest final mean, in the format of `pgpe train --save` (for `pgpe render`);
-/// `episodes` gives the episodes a run played.
-pub(super) fn save_best_runs(
-    out: &Path,
-    cfg: &Experiment,
-    result: &ExperimentResult,
-    episodes: &dyn Fn(&RunResult) -> u64,
-) -> Result<()> {
-    for (arm, label) in result.labels.iter().enumerate() {
-        if let Some(r) = best_run(result.runs.iter().filter(|r| r.arm == arm)) {
-            let name = format!("best_{}.json", super::render::slug(label));
-            super::render::save(&out.join(name), &saved_controller(cfg, r, episodes(r)))?;
-        }
-    }
-    Ok(())
 }
 
 /// Runs the experiment and writes curves.csv, runs.csv, summary.json, the plots and each

@@ -11,10 +11,10 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use indicatif::ProgressBar;
 use pgpe::eval::RayonEvaluator;
-use pgpe::experiment::run_one;
+use pgpe::experiment::{RunResult, run_one};
+use pgpe::output::SavedController;
 use pgpe::train::{GenerationRecord, Observer};
 use pgpe_envs::EnvConfig;
-use pgpe_envs::render::SavedController;
 use serde_json::json;
 
 use crate::config::Experiment;
@@ -46,6 +46,9 @@ pub struct TrainArgs {
     /// Print one JSON object (final_mean, best_return, episodes, center, …) on stdout.
     #[arg(long)]
     json: bool,
+    /// Also print the final center (the controller's parameters) as `center = [...]`.
+    #[arg(long)]
+    print_center: bool,
     /// Worker threads for evaluating candidates (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -144,24 +147,20 @@ pub fn run(args: TrainArgs) -> Result<()> {
         "episodes",
     ));
     let start = Instant::now();
-    let history = super::with_threads(args.threads, || {
-        run_one(&cfg, 0, 0, &mut evaluator, &mut bar)
-    })??;
+    let run = RunResult {
+        arm: 0,
+        history: super::with_threads(args.threads, || {
+            run_one(&cfg, 0, 0, &mut evaluator, &mut bar)
+        })??,
+    };
     bar.0.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     if let Some(path) = &args.save {
-        let final_mean = history.final_value();
-        let saved = SavedController {
-            env: cfg.env.clone(),
-            policy: cfg.policy.clone(),
-            seed: cfg.seed,
-            run: 0,
-            center: history.final_center.clone(),
-            final_mean: final_mean.is_finite().then_some(final_mean),
-            episodes: history.episodes,
-        };
-        super::render::save(path, &saved).context("--save")?;
+        SavedController::of_run(&cfg, &run, run.history.episodes)
+            .save(path)
+            .context("--save")?;
     }
+    let history = &run.history;
     if args.json {
         let out = json!({
             "env": args.env,
@@ -186,7 +185,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
             history.final_value(),
             history.best_return
         );
-        println!("center = {:?}", history.final_center);
+        if args.print_center {
+            println!("center = {:?}", history.final_center);
+        }
     }
     Ok(())
 }

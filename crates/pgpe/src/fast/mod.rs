@@ -86,7 +86,7 @@ use shaping::{centred_ranks, clip_factor, gradient_step};
 
 /// Below this many population entries (popsize × dim) a generation runs on the calling
 /// thread: a rayon hand-off costs more than the work. Results do not depend on it.
-const PARALLEL_MIN: usize = 1 << 15;
+pub const PARALLEL_MIN: usize = 1 << 15;
 
 /// The optimiser that turns g_μ into a step of the centre.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -17,11 +17,17 @@
 //! [`RunStore`] keeps each finished run in `runs/` of the same folder as it finishes
 //! (`runs/experiment.json`, `runs/a{arm}-r{run}.json`), so that an interrupted
 //! experiment can be resumed, and holds `runs/.lock` while it writes there.
+//!
+//! A trained controller is kept as a [`SavedController`] (`pgpe train --save`), and
+//! [`save_best_runs`] writes each arm's [`best_run`] as one (`best_<arm>.json`, named by
+//! [`best_file_name`]).
 
+mod best;
 mod csv;
 mod json;
 #[cfg(feature = "plot")]
 mod plot;
+mod saved;
 mod store;
 
 use std::path::Path;
@@ -31,10 +37,12 @@ use serde::Serialize;
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
 
+pub use best::{best_file_name, best_run, save_best_runs, slug};
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
+pub use saved::SavedController;
 pub use store::{
     EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer, run_file_name,
 };
