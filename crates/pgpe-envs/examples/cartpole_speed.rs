@@ -54,7 +54,7 @@ fn main() {
             &format!("{dynamics:?}, CartPole"),
             run(&mut direct, episodes),
         );
-        let mut boxed = EnvConfig::Cartpole(config).make();
+        let mut boxed = EnvConfig::Cartpole(config).make().expect("valid config");
         report(
             &format!("{dynamics:?}, Box<dyn Env>"),
             run(boxed.as_mut(), episodes),

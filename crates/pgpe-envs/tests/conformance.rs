@@ -60,7 +60,7 @@ fn short_cartpole_episodes_are_truncated() {
         ..CartPoleConfig::default()
     });
     check_env(&config, EPISODES);
-    let mut env = config.make();
+    let mut env = config.make().unwrap();
     for seed in 0..EPISODES {
         let ep = run_episode(env.as_mut(), Some(seed), Actions::Uniform(seed));
         assert_eq!(ep.transitions.len(), 3);
@@ -101,7 +101,7 @@ fn dimensions_and_default_controllers() {
         ("ship", 3, 2, 8),
     ];
     for (config, (label, obs, act, params)) in all_defaults().iter().zip(expected) {
-        let env = config.make();
+        let env = config.make().unwrap();
         assert_eq!(config.label(), label);
         let (o, a) = (env.observation_space().dim(), env.action_space().dim());
         assert_eq!((o, a), (obs, act), "{label}");
@@ -111,9 +111,12 @@ fn dimensions_and_default_controllers() {
         variant: Variant::Pybrain,
         ..FlexCubeConfig::default()
     });
-    assert_eq!(pybrain.make().observation_space().dim(), 35);
+    assert_eq!(pybrain.make().unwrap().observation_space().dim(), 35);
     assert_eq!(
-        EnvConfig::Ship(ShipConfig::default()).make().max_return(),
+        EnvConfig::Ship(ShipConfig::default())
+            .make()
+            .unwrap()
+            .max_return(),
         Some(100.0)
     );
 }

@@ -1,13 +1,14 @@
-//! Evaluating a saved controller: episode e is the plain rollout from seed + e, the result
-//! does not depend on the thread count, a trained grasp controller's flags come out as
-//! `grasp_rates` (which delegates to `evaluate`) reports them, and bad input is refused
-//! by field.
+//! Evaluating a saved controller of the paper's tasks: episode e is the plain rollout from
+//! seed + e, the result does not depend on the thread count, a trained grasp controller's
+//! success and held metrics come out as the curriculum's `grasp_rates` reports them, and
+//! bad input is refused by field.
 
+use pgpe::env::MakeEnv;
 use pgpe::eval::{Scratch, rollout};
 use pgpe::policy::{Activation, PolicySpec};
-use pgpe_envs::evaluate::evaluate;
+use pgpe_envs::curriculum::grasp_rates;
 use pgpe_envs::render::SavedController;
-use pgpe_envs::rigid::arm::grasp_rates;
+use pgpe_envs::rigid::arm::{HELD, SUCCESS};
 use pgpe_envs::{CartPoleConfig, EnvConfig, ShipConfig};
 
 fn ship() -> SavedController {
@@ -38,12 +39,11 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 
 #[test]
 fn episode_e_is_the_rollout_from_seed_plus_e() {
-    use pgpe::env::MakeEnv;
     let saved = ship();
-    let eval = evaluate(&saved, u64::MAX - 1, 4, &|| ()).unwrap();
+    let eval = saved.evaluate(u64::MAX - 1, 4, &|_| ()).unwrap();
     let seeds: Vec<u64> = eval.episodes.iter().map(|o| o.seed).collect();
     assert_eq!(seeds, [u64::MAX - 1, u64::MAX, 0, 1], "seed + e wraps");
-    let mut env = saved.env.make();
+    let mut env = saved.env.make().unwrap();
     let mut policy = saved.policy.build(3, 2);
     let mut scratch = Scratch::for_env(env.as_ref());
     for o in &eval.episodes {
@@ -52,25 +52,27 @@ fn episode_e_is_the_rollout_from_seed_plus_e() {
             policy.as_mut(),
             &saved.center,
             o.seed,
+            None,
             &mut scratch,
+            |_| (),
         );
         assert_eq!((o.ret.to_bits(), o.steps), (e.ret.to_bits(), e.steps));
-        assert_eq!((o.success, o.held), (None, None));
+        assert!(o.metrics.is_empty());
     }
     // The noisy ship gives a different return from each seed.
     assert_ne!(eval.episodes[0].ret, eval.episodes[1].ret);
-    assert_eq!(eval.success_rate(), None);
+    assert_eq!(eval.metric_mean(SUCCESS), None);
 }
 
 #[test]
 fn the_result_does_not_depend_on_the_thread_count() {
     let saved = ship();
     let count = std::sync::atomic::AtomicU64::new(0);
-    let tick = || {
+    let tick = |_| {
         count.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     };
-    let one = in_pool(1, || evaluate(&saved, 3, 25, &tick).unwrap());
-    let three = in_pool(3, || evaluate(&saved, 3, 25, &tick).unwrap());
+    let one = in_pool(1, || saved.evaluate(3, 25, &tick).unwrap());
+    let three = in_pool(3, || saved.evaluate(3, 25, &tick).unwrap());
     assert_eq!(one, three);
     assert_eq!(count.into_inner(), 50, "one tick per episode");
 }
@@ -84,18 +86,20 @@ fn a_trained_grasp_controller_succeeds_as_grasp_rates_says() {
     let EnvConfig::Grasp(config) = &saved.env else {
         panic!("not a grasp controller")
     };
-    let eval = evaluate(&saved, 11, 2, &|| ()).unwrap();
+    let eval = saved.evaluate(11, 2, &|_| ()).unwrap();
     let rates = grasp_rates(config, &saved.policy, &saved.center, 11, 2).unwrap();
-    assert_eq!(eval.success_rate(), Some(rates.success));
-    assert_eq!(eval.held_rate(), Some(rates.held));
-    assert_eq!(eval.success_rate(), Some(1.0), "it grasps and lifts");
+    assert_eq!(eval.metric_names(), [SUCCESS, HELD]);
+    assert_eq!(eval.metric_mean(SUCCESS), Some(rates.success));
+    assert_eq!(eval.metric_mean(HELD), Some(rates.held));
+    assert_eq!(eval.metric_mean(SUCCESS), Some(1.0), "it grasps and lifts");
     assert!(eval.stats().mean > 2.0, "return {}", eval.stats().mean);
 }
 
 #[test]
 fn bad_input_names_the_field() {
     let message = |saved: &SavedController, episodes| {
-        evaluate(saved, 0, episodes, &|| ())
+        saved
+            .evaluate(0, episodes, &|_| ())
             .unwrap_err()
             .to_string()
     };

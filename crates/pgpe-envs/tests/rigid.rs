@@ -77,7 +77,7 @@ fn dimensions_and_default_controllers() {
             528,
         ),
     ] {
-        let env = config.make();
+        let env = config.make().unwrap();
         assert_eq!(config.label(), label);
         let (o, a) = (env.observation_space().dim(), env.action_space().dim());
         assert_eq!((o, a), (obs, act), "{label}");
@@ -307,7 +307,7 @@ fn pictures_of_both_robots() {
         ),
     ] {
         let policy = env.default_policy();
-        let e = env.make();
+        let e = env.make().unwrap();
         let p = policy.num_params(e.observation_space().dim(), e.action_space().dim());
         let saved = SavedController {
             env,

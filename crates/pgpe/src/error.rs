@@ -106,6 +106,15 @@ pub enum Error {
         /// Its value now (compact JSON, shortened), or `absent`.
         requested: String,
     },
+    /// An experiment stopped at an error after some runs finished; they are kept in `dir`.
+    #[error("finished runs kept in {}", dir.display())]
+    Stopped {
+        /// The output folder that keeps the finished runs.
+        dir: PathBuf,
+        /// The first error of the runs, in (arm, run) order.
+        #[source]
+        source: Box<Error>,
+    },
     /// Plotting failed.
     #[error("plot {}: {message}", path.display())]
     Plot {

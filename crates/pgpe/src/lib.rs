@@ -21,7 +21,8 @@
 //! | one run: the training loop, its seeds and its learning curve | [`train`] |
 //! | experiments: arms × runs, stages (curricula), curves | [`experiment`] |
 //! | observers: progress, per-generation logs, hooks after runs and stages | [`observe`] |
-//! | CSV / JSON / SVG+PNG output | [`output`] |
+//! | CSV / JSON / SVG+PNG output, saved controllers, each arm's best run | [`output`] |
+//! | timing the optimiser, environment steps per second | [`bench`] |
 //! | seeded randomness | [`rng`] |
 //! | toy tasks for tests and examples | [`testing`] |
 //!
@@ -42,6 +43,7 @@
 //! # Ok::<(), pgpe::Error>(())
 //! ```
 
+pub mod bench;
 pub mod env;
 pub mod error;
 pub mod eval;

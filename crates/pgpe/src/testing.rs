@@ -15,11 +15,14 @@ use crate::experiment::Arm;
 use crate::rng::{Rng, rng_from_seed, standard_normal};
 use crate::strategy::{PgpeConfig, StrategyConfig};
 
-/// One step, observation `[1.0]`, return −‖action − target‖².
-#[derive(Clone, Debug, PartialEq)]
+/// One step, observation `[1.0]`, return −‖action − target‖² (serialises as its
+/// target, for the output tests).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Quadratic {
     target: Vec<f64>,
+    #[serde(skip)]
     obs_space: BoxSpace,
+    #[serde(skip)]
     act_space: BoxSpace,
 }
 
@@ -77,10 +80,11 @@ impl MakeEnv for Quadratic {
 
 /// [`Quadratic`] whose reward is NaN from episode `after` on (counted per environment
 /// instance, by resets).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct NanAfter {
     inner: Quadratic,
     after: u64,
+    #[serde(skip)]
     resets: u64,
 }
 

@@ -141,6 +141,26 @@ impl PolicySpec {
         self.num_params(env.observation_space().dim(), env.action_space().dim())
     }
 
+    /// Checks that `center` can be this controller's parameters on `env`: the parameter
+    /// count ([`num_params_for`](PolicySpec::num_params_for)) and only finite values;
+    /// errors name `center`.
+    pub fn check_center(&self, env: &dyn crate::env::Env, center: &[f64]) -> crate::Result<()> {
+        let needed = self.num_params_for(env);
+        if center.len() != needed {
+            return Err(crate::Error::invalid(
+                "center",
+                format!(
+                    "has {} values but the controller needs {needed}",
+                    center.len()
+                ),
+            ));
+        }
+        if center.iter().any(|v| !v.is_finite()) {
+            return Err(crate::Error::invalid("center", "has a non-finite value"));
+        }
+        Ok(())
+    }
+
     /// Number of parameters for the given dimensions (see the table in the module doc).
     pub fn num_params(&self, obs_dim: usize, act_dim: usize) -> usize {
         match *self {

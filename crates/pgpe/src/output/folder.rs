@@ -1,0 +1,179 @@
+//! # An experiment into an output folder: what `pgpe run FILE` does
+//!
+//! [`run_in_folder`] plays an experiment and writes its folder: each run into `runs/` as
+//! it finishes ([`RunStore`], an observer), the per-generation log if the experiment asks
+//! for one (`log`, a [`JsonLog`]), and at the end `curves.csv`, `runs.csv`,
+//! `summary.json`, the plots and each arm's best controller (`best_<arm>.json`). With
+//! [`Start::Resume`] it keeps the runs saved in `runs/` and plays only the missing ones:
+//! the outputs equal those of one uninterrupted run. A failed run does not stop the
+//! others; the folder then holds the partial outputs with the error in `summary.json`.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::{RunStore, save_best_runs, write_experiment};
+use crate::env::MakeEnv;
+use crate::experiment::{ExperimentConfig, ExperimentResult, resume_experiment};
+use crate::observe::{JsonLog, Observer, RunDone};
+use crate::{Error, Result};
+
+/// What [`run_in_folder`] does with what the folder holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// A new experiment: the runs an older one saved in `runs/` are removed first.
+    Fresh,
+    /// Finish an interrupted experiment: keep the runs in `runs/` (its
+    /// `experiment.json` must describe the same experiment) and play the missing ones.
+    Resume,
+}
+
+/// What [`run_in_folder`] played and wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FolderRun {
+    /// Every run of the experiment, aggregated (also those finished before a resume).
+    pub result: ExperimentResult,
+    /// Runs that were already finished in `runs/` (0 unless resumed).
+    pub resumed: usize,
+    /// The folder the runs are kept in (`OUT/runs`).
+    pub store: PathBuf,
+}
+
+/// Where the log of `cfg` goes: its `log` path, inside `out` when relative.
+pub fn log_path<E>(out: &Path, cfg: &ExperimentConfig<E>) -> Option<PathBuf> {
+    cfg.log.as_ref().map(|p| out.join(p))
+}
+
+/// Plays `cfg` into the folder `out` (created if needed) on the current rayon pool, as
+/// the [module docs](self) say; `observer` sees every generation and run as well. The
+/// experiment's `log` is not part of what a resume compares: it may be set or dropped.
+///
+/// Errors: the config's, the folder's or a file's ([`Error::Io`] naming it, `--resume`
+/// of a folder of another experiment: [`Error::ConfigMismatch`]); a failed run is
+/// [`Error::Stopped`] naming the folder that keeps the finished runs, with the first
+/// error as its source.
+pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
+    out: &Path,
+    cfg: &ExperimentConfig<E>,
+    start: Start,
+    observer: &dyn Observer,
+) -> Result<FolderRun> {
+    cfg.validate()?;
+    let log = log_path(out, cfg);
+    let cfg = &ExperimentConfig {
+        log: None,
+        ..cfg.clone()
+    };
+    let (store, finished) = match start {
+        Start::Resume => RunStore::open(out, cfg)?,
+        Start::Fresh => {
+            std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+            (RunStore::create(out, cfg)?, Vec::new())
+        }
+    };
+    let resumed = finished.len();
+    let log = log
+        .map(|path| JsonLog::create(&path, cfg.labels()))
+        .transpose()?;
+    let outcome = match &log {
+        Some(log) => resume_experiment(cfg, finished, &(&store, (log, observer))),
+        None => resume_experiment(cfg, finished, &(&store, observer)),
+    };
+    if let Some(log) = log {
+        log.finish()?;
+    }
+    match outcome {
+        Ok(result) => {
+            write_experiment(out, cfg, &result, None)?;
+            save_best_runs(out, cfg, &result, &|r| r.history.episodes)?;
+            Ok(FolderRun {
+                result,
+                resumed,
+                store: store.dir().to_path_buf(),
+            })
+        }
+        Err(failure) => {
+            write_experiment(out, cfg, &failure.partial, Some(&failure.error))?;
+            Err(Error::Stopped {
+                dir: out.to_path_buf(),
+                source: Box::new(failure.error),
+            })
+        }
+    }
+}
+
+/// A store keeps every run as it finishes.
+impl Observer for RunStore {
+    fn on_run(&self, done: &RunDone<'_>) -> Result<()> {
+        self.save(done.result)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiment::run_experiment;
+    use crate::output::{CURVES_CSV, RUNS_CSV, SUMMARY_JSON};
+    use crate::policy::{ParamInit, PolicySpec};
+    use crate::testing::{NanAfter, Quadratic, sys_and_no_sys};
+
+    fn config<E>(env: E) -> ExperimentConfig<E> {
+        ExperimentConfig {
+            name: "folder".into(),
+            runs: 2,
+            seed: 3,
+            episodes: 40,
+            record_every: 10,
+            window: 10,
+            init: ParamInit::Normal,
+            env,
+            policy: PolicySpec::default(),
+            arms: sys_and_no_sys(),
+            log: Some("log.jsonl".into()),
+        }
+    }
+
+    #[test]
+    fn writes_the_folder_the_log_and_resumes_to_the_same_bytes() {
+        let cfg = config(Quadratic::new(vec![0.5, -1.0]));
+        let dir = tempfile::tempdir().unwrap();
+        let first = run_in_folder(dir.path(), &cfg, Start::Fresh, &()).unwrap();
+        assert_eq!(first.result, run_experiment(&cfg, &()).unwrap());
+        assert_eq!(first.resumed, 0);
+        let read = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+        let (curves, runs, summary) = (read(CURVES_CSV), read(RUNS_CSV), read(SUMMARY_JSON));
+        assert!(dir.path().join("best_sys.json").is_file());
+        // one log line per generation: 2 arms × 2 runs, SyS 20 generations of 2, no SyS 40
+        let log = String::from_utf8(read("log.jsonl")).unwrap();
+        assert_eq!(log.lines().count(), 2 * 20 + 2 * 40);
+        assert!(
+            !String::from_utf8(summary.clone())
+                .unwrap()
+                .contains("log.jsonl")
+        );
+        // drop one run and resume without the log: same bytes
+        std::fs::remove_file(dir.path().join("runs/a1-r0.json")).unwrap();
+        let no_log = ExperimentConfig { log: None, ..cfg };
+        let again = run_in_folder(dir.path(), &no_log, Start::Resume, &()).unwrap();
+        assert_eq!(again.resumed, 3);
+        assert_eq!((read(CURVES_CSV), read(RUNS_CSV)), (curves, runs));
+        assert_eq!(read(SUMMARY_JSON), summary);
+    }
+
+    #[test]
+    fn a_failed_run_keeps_the_finished_ones_and_names_the_folder() {
+        let mut cfg = config(NanAfter::new(2, 37));
+        cfg.log = None;
+        let dir = tempfile::tempdir().unwrap();
+        let err = run_in_folder(dir.path(), &cfg, Start::Fresh, &()).unwrap_err();
+        assert!(
+            matches!(&err, Error::Stopped { dir: d, .. } if d == dir.path()),
+            "{err}"
+        );
+        let summary = std::fs::read_to_string(dir.path().join(SUMMARY_JSON)).unwrap();
+        assert!(summary.contains("non-finite"), "{summary}");
+        let missing = dir.path().join("nothing-here");
+        let err = run_in_folder(&missing, &cfg, Start::Resume, &()).unwrap_err();
+        assert!(err.to_string().contains("runs"), "{err}");
+    }
+}
