@@ -59,6 +59,11 @@ pub mod train;
 
 pub use error::{Error, Result};
 
+/// The README's Rust snippets, compiled and run as doctests (`cargo test -p pgpe --doc`).
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+struct ReadmeDoctests;
+
 /// The names a user needs most.
 pub mod prelude {
     pub use crate::env::{BoxSpace, Env, MakeEnv, Transition};
