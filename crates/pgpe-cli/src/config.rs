@@ -112,7 +112,7 @@ mod tests {
             let c = c.unwrap_or_else(|| panic!("{name}: no [curriculum]"));
             assert_eq!(c, CurriculumConfig::default(), "{name}");
             cfg.validate().unwrap();
-            pgpe_envs::curriculum::Curriculum::new(&cfg, &c).unwrap();
+            c.stages(&cfg).unwrap();
         }
     }
 

@@ -40,9 +40,9 @@ use pgpe::eval::evaluate_fresh;
 use pgpe::experiment::{
     Curve, ExperimentConfig, ExperimentFailure, ExperimentResult, RunResult, Stage, run_stages,
 };
-use pgpe::observe::{Observer, StageDone};
+use pgpe::observe::{JsonLog, Observer, StageDone};
 use pgpe::output::{
-    CURVES_CSV, CURVES_PNG, CURVES_SVG, SavedController, plot_curves, save_best_runs,
+    CURVES_CSV, CURVES_PNG, CURVES_SVG, SavedController, log_path, plot_curves, save_best_runs,
     write_curves_csv, write_experiment,
 };
 use pgpe::policy::PolicySpec;
@@ -138,6 +138,7 @@ impl CurriculumConfig {
             ..base.clone()
         });
         c.name = format!("{} phase {phase}", cfg.name);
+        c.log = None;
         Ok(c)
     }
 
@@ -660,9 +661,10 @@ pub struct CurriculumFailure {
 }
 
 /// Runs every phase of `curriculum` on `cfg` on the current rayon pool (see the
-/// [module docs](self)), writing each phase into `out` as it finishes if given;
-/// `observer` sees every generation, run and phase as well. A failed run stops the
-/// curriculum after its phase, with the phases finished before it.
+/// [module docs](self)), writing each phase into `out` as it finishes if given (and the
+/// experiment's per-generation `log`, inside `out` when relative); `observer` sees every
+/// generation, run and phase as well. A failed run stops the curriculum after its phase,
+/// with the phases finished before it.
 pub fn run_curriculum(
     cfg: &ExperimentConfig<EnvConfig>,
     curriculum: &CurriculumConfig,
@@ -681,8 +683,19 @@ pub fn run_curriculum(
         .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
     let report = Report::new(cfg, curriculum, out)
         .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
-    let outcome = run_stages(cfg, &stages, Vec::new(), &(&report, observer));
+    let log = out
+        .and_then(|out| log_path(out, cfg))
+        .map(|path| JsonLog::create(&path, cfg.labels()))
+        .transpose()
+        .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
+    let outcome = match &log {
+        Some(log) => run_stages(cfg, &stages, Vec::new(), &(&report, (log, observer))),
+        None => run_stages(cfg, &stages, Vec::new(), &(&report, observer)),
+    };
     let result = report.into_result();
+    if let Some(log) = log {
+        log.finish().map_err(|e| fail(e, result.clone()))?;
+    }
     match outcome {
         Ok(_) => Ok(result),
         Err(f) => {

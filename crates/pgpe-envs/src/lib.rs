@@ -54,6 +54,7 @@ pub mod config;
 #[cfg(feature = "rigid")]
 pub mod curriculum;
 pub mod flexcube;
+mod picture;
 pub mod render;
 #[cfg(feature = "rigid")]
 mod render_rigid;

@@ -18,71 +18,21 @@
 //! fixed number of evenly spaced steps ([`RenderOptions::frames`], default 60), so
 //! rendering takes well under a second whatever the episode length.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use pgpe::env::Env;
-use pgpe::eval::{Scratch, rollout};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::config::EnvConfig;
 use crate::flexcube::{EDGES, FlexCube, SPRINGS};
+use crate::picture::{FONT, pick, play};
+pub use crate::picture::{RenderOptions, Rendered, STRIP_COLUMNS, SavedController, strip_grid};
 use crate::ship::{ON_COURSE, Ship};
 
-/// A trained controller of one of this crate's environments: what `pgpe train --save
-/// FILE` writes as JSON ([`pgpe::output::SavedController`]).
-pub type SavedController = pgpe::output::SavedController<EnvConfig>;
-
-/// How many frames and how large.
-#[derive(Clone, Debug, PartialEq)]
-pub struct RenderOptions {
-    /// Frames of the GIF, evenly spaced over the episode including its first and last
-    /// state (fewer if the episode is shorter) (default: 60).
-    pub frames: usize,
-    /// Panels of the PNG strip, evenly spaced like the frames (default: 6).
-    pub strip: usize,
-    /// Delay between GIF frames in milliseconds (default: 100).
-    pub delay_ms: u32,
-}
-
-impl Default for RenderOptions {
-    fn default() -> Self {
-        RenderOptions {
-            frames: 60,
-            strip: 6,
-            delay_ms: 100,
-        }
-    }
-}
-
-/// What [`render`] wrote.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Rendered {
-    /// The animated GIF.
-    pub gif: PathBuf,
-    /// The PNG strip.
-    pub strip: PathBuf,
-    /// Frames in the GIF.
-    pub frames: usize,
-    /// Panels in the strip.
-    pub panels: usize,
-    /// Size of one frame (and one strip panel) in pixels.
-    pub frame_size: (u32, u32),
-    /// The replayed episode's return.
-    pub episode_return: f64,
-    /// The replayed episode's length in steps.
-    pub steps: u32,
-}
-
-/// Panels per row of the PNG strip.
-pub const STRIP_COLUMNS: usize = 3;
 /// FlexCube frame size.
 const CUBE_SIZE: (u32, u32) = (480, 270);
 /// Ship frame size (two panels).
 const SHIP_SIZE: (u32, u32) = (640, 320);
-/// Font family registered by [`pgpe::output::ensure_font`].
-pub(crate) const FONT: &str = "sans-serif";
-
 /// One recorded episode: per step (state 0 = after reset) what the pictures need.
 enum Trace {
     Cube {
@@ -104,30 +54,6 @@ impl Trace {
             Trace::Ship { states } => states.len(),
         }
     }
-}
-
-/// Plays one episode of `env` with `saved`'s controller from `env.reset(seed)` through
-/// [`rollout`], calling `record(env)` after the reset and after every step; returns
-/// (return, steps).
-pub(crate) fn play<E: Env>(
-    env: &mut E,
-    saved: &SavedController,
-    seed: u64,
-    record: impl FnMut(&E),
-) -> (f64, u32) {
-    let (o, a) = (env.observation_space().dim(), env.action_space().dim());
-    let mut policy = saved.policy.build(o, a);
-    let mut scratch = Scratch::for_env(env);
-    let episode = rollout(
-        env,
-        policy.as_mut(),
-        &saved.center,
-        seed,
-        None,
-        &mut scratch,
-        record,
-    );
-    (episode.ret, episode.steps)
 }
 
 fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)> {
@@ -164,23 +90,6 @@ fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)>
             "pictures are drawn for `flexcube`, `ship`, `biped` and `grasp`",
         )),
     }
-}
-
-/// `n` indices spread evenly over `0..len`, first and last included (all if fewer).
-pub(crate) fn pick(len: usize, n: usize) -> Vec<usize> {
-    if len <= n {
-        return (0..len).collect();
-    }
-    if n <= 1 {
-        return vec![len - 1];
-    }
-    (0..n).map(|i| i * (len - 1) / (n - 1)).collect()
-}
-
-/// Rows and columns of a strip of `n` panels: at most [`STRIP_COLUMNS`] per row.
-pub fn strip_grid(n: usize) -> (usize, usize) {
-    let cols = n.clamp(1, STRIP_COLUMNS);
-    (n.div_ceil(cols), cols)
 }
 
 /// Replays `saved` for one episode from `env.reset(seed)` and writes `<kind>.gif`

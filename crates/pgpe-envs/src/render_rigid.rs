@@ -16,7 +16,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::config::EnvConfig;
-use crate::render::{FONT, RenderOptions, Rendered, SavedController, pick, play, strip_grid};
+use crate::picture::{FONT, RenderOptions, Rendered, SavedController, pick, play, strip_grid};
 use crate::rigid::arm::Grasp;
 use crate::rigid::biped::{Biped, FLOOR_Y};
 use crate::rigid::{Part, Scene, Shape};

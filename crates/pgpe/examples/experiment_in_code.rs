@@ -69,6 +69,8 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
                 strategy: StrategyConfig::Pgpe(no_sys),
             },
         ],
+        // `log = "FILE"` in an experiment file: `pgpe run` writes this log itself
+        log: None,
     };
 
     // 1. Run it, with a per-generation JSON log as observer (one line per generation).

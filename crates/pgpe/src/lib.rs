@@ -49,6 +49,7 @@ pub mod error;
 pub mod eval;
 pub mod experiment;
 pub mod fast;
+pub mod history;
 pub mod observe;
 pub mod output;
 pub mod policy;

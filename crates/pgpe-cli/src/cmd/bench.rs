@@ -218,7 +218,7 @@ fn rollout_bench(a: &RolloutArgs) -> Result<()> {
     let bench = RolloutBench::new(&env, &spec)?;
     for threads in thread_counts(available_threads()) {
         let steps_per_s =
-            with_threads(Some(threads), || bench.steps_per_second(threads, a.seconds))?;
+            with_threads(Some(threads), || bench.steps_per_second(threads, a.seconds))??;
         if a.json {
             println!(
                 "{}",

@@ -1,7 +1,7 @@
 //! `pgpe eval FILE [--episodes N] [--seed S] [--csv OUT] [--json]`: a saved controller played
 //! without exploration on N fresh episodes (seeds S, S + 1, …), with the
-//! returns' mean, spread and range, and for the grasping arm the success and held rates
-//! (`pgpe_envs::evaluate`).
+//! returns' mean, spread and range, and the means of the environment's episode metrics
+//! (the grasping arm's success and held rates): [`pgpe::output::SavedController::evaluate`].
 
 use std::fmt::Write as _;
 use std::io::Write as _;
@@ -9,11 +9,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use pgpe_envs::evaluate::{Evaluation, evaluate};
+use pgpe::eval::Evaluation;
 use pgpe_envs::render::SavedController;
 use serde_json::json;
 
-use super::{progress_bar, with_threads};
+use super::{Bar, with_threads};
 
 /// Arguments of `pgpe eval`.
 #[derive(Args, Debug)]
@@ -27,11 +27,12 @@ pub struct EvalArgs {
     /// episode 0 is the one `pgpe render` draws).
     #[arg(long)]
     seed: Option<u64>,
-    /// Also write every episode (episode, seed, return, steps, success, held) as CSV.
+    /// Also write every episode (episode, seed, return, steps, then the environment's
+    /// episode metrics, e.g. success and held for the grasping arm) as CSV.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
     /// Print one JSON object (seed, episodes, mean, std, min, median, max, mean_steps,
-    /// success, held) instead of the table.
+    /// metrics) instead of the table.
     #[arg(long)]
     json: bool,
     /// Worker threads (default: all cores); the result does not depend on it.
@@ -58,13 +59,12 @@ pub fn run(args: EvalArgs) -> Result<()> {
         }
         None => None,
     };
-    let bar = progress_bar(args.episodes, args.quiet || args.json, "episodes");
-    let tick = || bar.inc(1);
+    let bar = Bar::episodes(args.episodes, args.quiet || args.json);
     let eval = with_threads(args.threads, || {
-        evaluate(&saved, seed, args.episodes, &tick)
+        saved.evaluate(seed, args.episodes, &|n| bar.set(n))
     })?
     .with_context(|| format!("{}", args.file.display()))?;
-    bar.finish_and_clear();
+    bar.finish();
     if let Some((mut file, path)) = csv_out {
         file.write_all(csv(&eval).as_bytes())
             .with_context(|| format!("{}", path.display()))?;
@@ -89,16 +89,26 @@ fn report(eval: &Evaluation, file: &str, seed: u64) -> String {
         s.mean, s.std, s.min, s.median, s.max
     );
     let _ = writeln!(out, "steps    mean {:.1}", s.mean_steps);
-    if let (Some(success), Some(held)) = (eval.success_rate(), eval.held_rate()) {
-        let _ = writeln!(out, "grasp    success {success:.3}   held {held:.3}");
+    let metrics: Vec<String> = eval
+        .metric_names()
+        .iter()
+        .filter_map(|&name| Some(format!("{name} {:.3}", eval.metric_mean(name)?)))
+        .collect();
+    if !metrics.is_empty() {
+        let _ = writeln!(out, "metrics  {}", metrics.join("   "));
     }
     out
 }
 
-/// The summary as JSON (floats bit for bit; NaN as null; success and held null except
-/// for the grasping arm).
+/// The summary as JSON (floats bit for bit; NaN as null; `metrics`: the mean of each of
+/// the environment's episode metrics, e.g. the grasping arm's success and held rates).
 fn summary_json(eval: &Evaluation, seed: u64) -> serde_json::Value {
     let s = eval.stats();
+    let metrics: serde_json::Map<String, serde_json::Value> = eval
+        .metric_names()
+        .iter()
+        .map(|&name| (name.to_string(), json!(eval.metric_mean(name))))
+        .collect();
     json!({
         "seed": seed,
         "episodes": eval.episodes.len(),
@@ -108,25 +118,27 @@ fn summary_json(eval: &Evaluation, seed: u64) -> serde_json::Value {
         "median": s.median,
         "max": s.max,
         "mean_steps": s.mean_steps,
-        "success": eval.success_rate(),
-        "held": eval.held_rate(),
+        "metrics": metrics,
     })
 }
 
-/// One row per episode; floats in Rust's shortest round-trip form.
+/// One row per episode (episode, seed, return, steps, then each episode metric); floats
+/// in Rust's shortest round-trip form.
 fn csv(eval: &Evaluation) -> String {
-    let flag = |f: Option<bool>| f.map_or(String::new(), |b| u8::from(b).to_string());
-    let mut out = String::from("episode,seed,return,steps,success,held\n");
+    let names = eval.metric_names();
+    let mut out = String::from("episode,seed,return,steps");
+    for name in &names {
+        out.push(',');
+        out.push_str(name);
+    }
+    out.push('\n');
     for (e, o) in eval.episodes.iter().enumerate() {
-        let _ = writeln!(
-            out,
-            "{e},{},{},{},{},{}",
-            o.seed,
-            o.ret,
-            o.steps,
-            flag(o.success),
-            flag(o.held)
-        );
+        let _ = write!(out, "{e},{},{},{}", o.seed, o.ret, o.steps);
+        for name in &names {
+            let value = o.metric(name).map_or(String::new(), |v| v.to_string());
+            let _ = write!(out, ",{value}");
+        }
+        out.push('\n');
     }
     out
 }

@@ -1,8 +1,7 @@
-//! One module per subcommand, and `curriculum`, the curriculum side of `run`.
+//! One module per subcommand, and the progress bar they share (an observer).
 
 pub mod bench;
 pub mod compare;
-pub mod curriculum;
 pub mod eval;
 pub mod list;
 pub mod plot;
@@ -14,6 +13,7 @@ pub mod train;
 use std::io::IsTerminal;
 
 use indicatif::{ProgressBar, ProgressStyle};
+use pgpe::observe::{GenerationRecord, Observer, RunDone};
 
 /// A progress bar on stderr, hidden with `--quiet` or when stderr is not a terminal.
 pub fn progress_bar(total: u64, quiet: bool, unit: &str) -> ProgressBar {
@@ -26,6 +26,57 @@ pub fn progress_bar(total: u64, quiet: bool, unit: &str) -> ProgressBar {
         bar.set_style(style.progress_chars("=> "));
     }
     bar
+}
+
+/// The progress bar as an observer: runs finished of the runs to play (`pgpe run`), or
+/// episodes played of a budget (`pgpe train`, `pgpe eval`).
+pub struct Bar {
+    bar: ProgressBar,
+    episodes: bool,
+}
+
+impl Bar {
+    /// A bar of finished runs; its length comes with the first finished run.
+    pub fn runs(quiet: bool) -> Self {
+        Bar {
+            bar: progress_bar(0, quiet, "runs"),
+            episodes: false,
+        }
+    }
+
+    /// A bar of episodes played out of `total`.
+    pub fn episodes(total: u64, quiet: bool) -> Self {
+        Bar {
+            bar: progress_bar(total, quiet, "episodes"),
+            episodes: true,
+        }
+    }
+
+    /// Sets the episodes played (for work that is not a run: `pgpe eval`).
+    pub fn set(&self, episodes: u64) {
+        self.bar.set_position(episodes);
+    }
+
+    /// Clears the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+impl Observer for Bar {
+    fn on_generation(&self, record: &GenerationRecord<'_>) {
+        if self.episodes {
+            self.bar.set_position(record.episodes);
+        }
+    }
+
+    fn on_run(&self, done: &RunDone<'_>) -> pgpe::Result<()> {
+        if !self.episodes {
+            self.bar.set_length(done.total as u64);
+            self.bar.set_position(done.done as u64);
+        }
+        Ok(())
+    }
 }
 
 /// Runs `f` on a rayon pool of `threads` threads (all cores when `None`).

@@ -1,18 +1,18 @@
-//! `pgpe run FILE`: an experiment, written to an output folder (a curriculum:
-//! [`super::curriculum`]). Each finished run is also kept in `OUT/runs/`
-//! ([`pgpe::output::RunStore`]) as it finishes, and `--resume` finishes an interrupted
-//! experiment from there.
+//! `pgpe run FILE`: an experiment written to an output folder
+//! ([`pgpe::output::run_in_folder`]; each finished run is kept in `OUT/runs/` as it
+//! finishes, and `--resume` finishes an interrupted experiment from there), or, for a
+//! file with a `[curriculum]` table, the grasping curriculum
+//! ([`pgpe_envs::curriculum::run_curriculum`], written phase by phase).
 
-use std::path::PathBuf;
-use std::time::Instant;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use pgpe::experiment::resume_experiment;
-use pgpe::output::{RunStore, save_best_runs, write_experiment};
-use pgpe_envs::curriculum::Curriculum;
+use pgpe::output::{Start, run_in_folder};
+use pgpe_envs::curriculum::{CurriculumConfig, run_curriculum};
 
-use crate::config::load_experiment;
+use super::Bar;
+use crate::config::{Experiment, load_experiment};
 
 /// Arguments of `pgpe run`.
 #[derive(Args, Debug)]
@@ -43,12 +43,14 @@ pub struct RunArgs {
     /// counts the missing runs.
     #[arg(long)]
     resume: bool,
+    /// Write a per-generation log (JSON lines: arm, run, stage, generation, episodes,
+    /// mean and best return, mean σ, centre norm, seconds) to FILE; overrides the file's
+    /// `log` (which lies inside the output folder when relative).
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
 }
 
-/// Runs the experiment and writes curves.csv, runs.csv, summary.json, the plots and each
-/// arm's best controller (`best_<arm>.json`), saving each run in `runs/` as it finishes;
-/// with `--resume`, only the runs not yet in `runs/`. A file with a `[curriculum]` table
-/// runs the curriculum instead ([`super::curriculum`]; no `--resume`).
+/// Runs the experiment (or the curriculum) and prints its table.
 pub fn run(args: RunArgs) -> Result<()> {
     if args.threads == Some(0) {
         anyhow::bail!("--threads: must be at least 1");
@@ -63,92 +65,109 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(seed) = args.seed {
         cfg.seed = seed;
     }
-    cfg.validate()
-        .with_context(|| format!("{}", args.file.display()))?;
-    if args.resume && curriculum.is_some() {
-        anyhow::bail!(
-            "--resume: not supported for a curriculum ({} has a [curriculum] table)",
-            args.file.display()
-        );
+    if let Some(log) = &args.log {
+        cfg.log =
+            Some(std::path::absolute(log).with_context(|| format!("--log {}", log.display()))?);
     }
-    let curriculum = curriculum
-        .map(|c| Curriculum::new(&cfg, &c))
-        .transpose()
-        .with_context(|| format!("{}", args.file.display()))?;
+    let file = args.file.display().to_string();
+    cfg.validate().with_context(|| file.clone())?;
     let out = args
         .out
+        .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&cfg.name));
-    // Fail on an unwritable folder before spending the compute.
-    let create_out =
-        || std::fs::create_dir_all(&out).with_context(|| format!("--out {}", out.display()));
-    if let Some(runner) = curriculum {
-        create_out()?;
-        return super::curriculum::run(runner, &args.file, &out, args.threads, args.quiet);
+    match curriculum {
+        Some(c) => curriculum_run(&args, &cfg, &c, &out),
+        None => plain_run(&args, &cfg, &out),
     }
-    // Every run is saved in OUT/runs/ as it finishes; a new experiment first clears what
-    // an older one saved there, `--resume` reads it back.
-    let (store, finished) = if args.resume {
-        RunStore::open(&out, &cfg).context("--resume")?
+}
+
+fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
+    let start = if args.resume {
+        Start::Resume
     } else {
-        create_out()?;
-        (RunStore::create(&out, &cfg)?, Vec::new())
+        Start::Fresh
     };
-    let total = cfg.runs * cfg.arms.len();
-    let resumed = finished.len();
-    let bar = super::progress_bar((total - resumed) as u64, args.quiet, "runs");
-    let start = Instant::now();
-    let outcome = super::with_threads(args.threads, || {
-        resume_experiment(&cfg, finished, &|r| store.save(r), &|p| {
-            bar.set_position(p.done as u64)
-        })
-    })?;
-    bar.finish_and_clear();
-    let wall = start.elapsed().as_secs_f64();
-    match outcome {
-        Ok(result) => {
-            write_experiment(&out, &cfg, &result, None)?;
-            save_best_runs(&out, &cfg, &result, &|r| r.history.episodes)?;
-            if !args.quiet {
-                let resumed = match resumed {
-                    0 => String::new(),
-                    n => format!(
-                        " ({n} of {total} runs were done before, in {})",
-                        store.dir().display()
-                    ),
-                };
-                println!(
-                    "{}: {} arms × {} runs × {} episodes in {wall:.1} s{resumed} → {}",
-                    cfg.name,
-                    cfg.arms.len(),
-                    cfg.runs,
-                    cfg.episodes,
-                    out.display()
-                );
-                println!(
-                    "{:<28} {:>12} {:>10} {:>12}",
-                    "arm", "final mean", "½ std", "auc"
-                );
-                for curve in &result.curves {
-                    let s = curve.summary();
-                    println!(
-                        "{:<28} {:>12.2} {:>10.2} {:>12.2}",
-                        s.label,
-                        s.final_mean,
-                        0.5 * s.final_std,
-                        s.auc
-                    );
-                }
-                super::print_paired(&result.paired(), "the last point", 2);
-            }
-            Ok(())
+    let bar = Bar::runs(args.quiet);
+    let clock = std::time::Instant::now();
+    let done = super::with_threads(args.threads, || run_in_folder(out, cfg, start, &bar))?;
+    bar.finish();
+    let done = match done {
+        Err(e @ pgpe::Error::Stopped { .. }) => {
+            return Err(e).context(args.file.display().to_string());
         }
-        Err(failure) => {
-            write_experiment(&out, &cfg, &failure.partial, Some(&failure.error))?;
-            Err(anyhow::Error::new(failure.error).context(format!(
-                "{} (finished runs kept in {})",
-                args.file.display(),
-                out.display()
-            )))
+        Err(e) => {
+            let context = match start {
+                Start::Resume => "--resume".to_string(),
+                Start::Fresh => format!("--out {}", out.display()),
+            };
+            return Err(e).context(context);
         }
+        Ok(done) => done,
+    };
+    if args.quiet {
+        return Ok(());
     }
+    let wall = clock.elapsed().as_secs_f64();
+    let total = cfg.runs * cfg.arms.len();
+    let resumed = match done.resumed {
+        0 => String::new(),
+        n => format!(
+            " ({n} of {total} runs were done before, in {})",
+            done.store.display()
+        ),
+    };
+    println!(
+        "{}: {} arms × {} runs × {} episodes in {wall:.1} s{resumed} → {}",
+        cfg.name,
+        cfg.arms.len(),
+        cfg.runs,
+        cfg.episodes,
+        out.display()
+    );
+    println!(
+        "{:<28} {:>12} {:>10} {:>12}",
+        "arm", "final mean", "½ std", "auc"
+    );
+    for curve in &done.result.curves {
+        let s = curve.summary();
+        println!(
+            "{:<28} {:>12.2} {:>10.2} {:>12.2}",
+            s.label,
+            s.final_mean,
+            0.5 * s.final_std,
+            s.auc
+        );
+    }
+    super::print_paired(&done.result.paired(), "the last point", 2);
+    Ok(())
+}
+
+fn curriculum_run(
+    args: &RunArgs,
+    cfg: &Experiment,
+    c: &CurriculumConfig,
+    out: &Path,
+) -> Result<()> {
+    let file = args.file.display();
+    if args.resume {
+        anyhow::bail!("--resume: not supported for a curriculum ({file} has a [curriculum] table)");
+    }
+    c.stages(cfg).with_context(|| file.to_string())?;
+    // Fail on an unwritable folder before spending the compute.
+    std::fs::create_dir_all(out).with_context(|| format!("--out {}", out.display()))?;
+    let bar = Bar::runs(args.quiet);
+    let outcome = super::with_threads(args.threads, || run_curriculum(cfg, c, Some(out), &bar))?;
+    bar.finish();
+    let result = outcome.map_err(|f| {
+        let phase = c.phases[f.stage];
+        anyhow::Error::new(f.error).context(format!(
+            "{file} phase {phase} (finished phases and runs kept in {})",
+            out.display()
+        ))
+    })?;
+    if !args.quiet {
+        print!("{}", result.success_markdown());
+        println!("\n→ {}", out.display());
+    }
+    Ok(())
 }

@@ -9,11 +9,10 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
-use indicatif::ProgressBar;
 use pgpe::eval::RayonEvaluator;
 use pgpe::experiment::{RunResult, run_one};
+use pgpe::observe::JsonLog;
 use pgpe::output::SavedController;
-use pgpe::train::{GenerationRecord, Observer};
 use pgpe_envs::EnvConfig;
 use serde_json::json;
 
@@ -55,6 +54,10 @@ pub struct TrainArgs {
     /// No progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Write a per-generation log (JSON lines: generation, episodes, mean and best
+    /// return, mean σ, centre norm, seconds) to FILE.
+    #[arg(long, value_name = "FILE")]
+    log: Option<PathBuf>,
 }
 
 const TOP_LEVEL: [&str; 4] = ["init", "window", "record_every", "name"];
@@ -129,31 +132,25 @@ fn experiment(args: &TrainArgs) -> Result<Experiment> {
     Ok(cfg)
 }
 
-struct Bar(ProgressBar);
-
-impl Observer for Bar {
-    fn on_generation(&mut self, record: &GenerationRecord<'_>) {
-        self.0.set_position(record.episodes);
-    }
-}
-
 /// Trains and prints the result.
 pub fn run(args: TrainArgs) -> Result<()> {
     let cfg = experiment(&args)?;
-    let mut evaluator = RayonEvaluator::new(Arc::new(cfg.env.clone()), cfg.policy.clone());
-    let mut bar = Bar(super::progress_bar(
-        cfg.episodes,
-        args.quiet || args.json,
-        "episodes",
-    ));
-    let start = Instant::now();
-    let run = RunResult {
-        arm: 0,
-        history: super::with_threads(args.threads, || {
-            run_one(&cfg, 0, 0, &mut evaluator, &mut bar)
-        })??,
+    let mut evaluator = RayonEvaluator::new(Arc::new(cfg.env.clone()), cfg.policy.clone())?;
+    let bar = super::Bar::episodes(cfg.episodes, args.quiet || args.json);
+    let log = match &args.log {
+        Some(path) => Some(JsonLog::create(path, cfg.labels()).context("--log")?),
+        None => None,
     };
-    bar.0.finish_and_clear();
+    let start = Instant::now();
+    let history = super::with_threads(args.threads, || match &log {
+        Some(log) => run_one(&cfg, 0, 0, &mut evaluator, &(&bar, log)),
+        None => run_one(&cfg, 0, 0, &mut evaluator, &bar),
+    })??;
+    bar.finish();
+    if let Some(log) = log {
+        log.finish().context("--log")?;
+    }
+    let run = RunResult { arm: 0, history };
     let wall = start.elapsed().as_secs_f64();
     if let Some(path) = &args.save {
         SavedController::of_run(&cfg, &run, run.history.episodes)

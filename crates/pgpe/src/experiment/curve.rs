@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::train::RunHistory;
+use crate::history::RunHistory;
 
 /// One arm's learning curve: at each grid point, the mean and the sample standard
 /// deviation (n − 1) over runs of each run's windowed mean return.

@@ -21,11 +21,13 @@
 
 mod curve;
 mod paired;
+mod result;
 
 pub use curve::{ArmSummary, Curve, mean_std};
 #[cfg(test)]
 pub(crate) use paired::normal_cdf; // the noise tests check Φ⁻¹ against it
 pub use paired::{EXACT_MAX, Paired, signed_rank_p};
+pub use result::{ExperimentResult, RunResult};
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -34,11 +36,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, MakeEnv};
 use crate::eval::{Evaluator, SequentialEvaluator};
+use crate::history::RunHistory;
 use crate::observe::{ExperimentDone, Observer, RunDone, StageDone};
 use crate::policy::{ParamInit, PolicySpec};
 use crate::rng::{Stream, derive_seed};
 use crate::strategy::{StrategyConfig, TaskInfo};
-use crate::train::{EpisodeSeeds, Learner, Run, RunHistory, TrainConfig, train};
+use crate::train::{EpisodeSeeds, Learner, Run, TrainConfig, train};
 use crate::{Error, Result};
 
 /// One compared method: a label for legends and tables, and its strategy.
@@ -202,26 +205,6 @@ impl<E: MakeEnv> ExperimentConfig<E> {
         }
         Ok(())
     }
-}
-
-/// One finished (arm, run).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RunResult {
-    /// Arm index.
-    pub arm: usize,
-    /// The run's history.
-    pub history: RunHistory,
-}
-
-/// Everything an experiment produced.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ExperimentResult {
-    /// Arm labels, in config order.
-    pub labels: Vec<String>,
-    /// Finished runs, ordered by (arm, run).
-    pub runs: Vec<RunResult>,
-    /// One curve per arm (over the finished runs).
-    pub curves: Vec<Curve>,
 }
 
 /// An experiment stopped by an error; `partial` holds the runs that finished the stage
@@ -517,30 +500,6 @@ pub fn run_one<E: MakeEnv>(
 ) -> Result<RunHistory> {
     let mut learner = cfg.learner(arm, run)?;
     train(&mut learner, evaluator, &cfg.train_config(), observer)
-}
-
-impl ExperimentResult {
-    /// Aggregates finished runs (ordered by (arm, run)) into one curve per arm of
-    /// `labels`, as [`run_experiment`] does; an arm without runs gets an empty curve.
-    pub fn from_runs(labels: Vec<String>, runs: Vec<RunResult>) -> Self {
-        let curves = labels
-            .iter()
-            .enumerate()
-            .map(|(i, label)| {
-                let histories: Vec<&RunHistory> = runs
-                    .iter()
-                    .filter(|r| r.arm == i)
-                    .map(|r| &r.history)
-                    .collect();
-                Curve::from_runs(label, &histories)
-            })
-            .collect();
-        ExperimentResult {
-            labels,
-            runs,
-            curves,
-        }
-    }
 }
 
 #[cfg(test)]

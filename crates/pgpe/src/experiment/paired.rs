@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ExperimentResult;
-use crate::train::RunHistory;
+use crate::history::RunHistory;
 
 /// The largest number of non-zero differences whose p-value is counted exactly.
 pub const EXACT_MAX: usize = 300;

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use super::write_file;
 use crate::experiment::{Curve, ExperimentResult, RunResult};
-use crate::train::RunHistory;
+use crate::history::RunHistory;
 use crate::{Error, Result};
 
 /// Header line of `curves.csv`.

@@ -97,10 +97,10 @@ fn write_file(path: &Path, text: &str) -> Result<()> {
 pub(crate) mod tests {
     use super::*;
     use crate::experiment::{Arm, Curve, RunResult};
+    use crate::history::RunHistory;
     use crate::policy::{ParamInit, PolicySpec};
     use crate::rng::{Stream, derive_seed};
     use crate::strategy::StrategyConfig;
-    use crate::train::RunHistory;
 
     /// A hand-made result: arms `"a"` and `"b, \"quoted\""`, two runs each, 3 grid points.
     pub(crate) fn sample() -> (ExperimentConfig<String>, ExperimentResult) {

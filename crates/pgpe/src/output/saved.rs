@@ -121,8 +121,8 @@ impl<E: for<'de> Deserialize<'de>> SavedController<E> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::history::RunHistory;
     use crate::testing::Quadratic;
-    use crate::train::RunHistory;
 
     fn saved() -> SavedController<String> {
         SavedController {

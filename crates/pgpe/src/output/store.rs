@@ -29,7 +29,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::experiment::{ExperimentConfig, RunResult};
-use crate::train::RunHistory;
+use crate::history::RunHistory;
 use crate::{Error, Result};
 
 /// The store's folder inside an output folder.
