@@ -52,7 +52,7 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
         "--quiet",
     ]));
     assert!(out.contains("7 episodes, seeds 2010..=2016\n"), "{out}");
-    assert!(!out.contains("grasp"), "{out}");
+    assert!(!out.contains("metrics"), "{out}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows: Vec<Vec<&str>> = text
         .lines()
@@ -61,7 +61,8 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
         .collect();
     assert_eq!(
         text.lines().next(),
-        Some("episode,seed,return,steps,success,held")
+        Some("episode,seed,return,steps"),
+        "no episode metrics for this environment"
     );
     assert_eq!(rows.len(), 7);
     assert_eq!((rows[0][1], rows[6][1], rows[0][3]), ("2010", "2016", "30"));
@@ -102,7 +103,25 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
         Some(mean_of(&rows)),
         "the CSV's returns, bit for bit"
     );
-    assert!(v["success"].is_null() && v["held"].is_null(), "{out}");
+    assert_eq!(v["metrics"], serde_json::json!({}), "{out}");
+}
+
+#[test]
+fn a_grasp_controller_reports_its_success_and_held_metrics() {
+    // The best phase-1 controller of the paper-scale curriculum, which grasps and lifts.
+    let saved = concat!(env!("CARGO_MANIFEST_DIR"), "/../pgpe-envs/tests/data/grasp_phase1.json");
+    let tmp = tempfile::tempdir().unwrap();
+    let csv = tmp.path().join("grasp.csv");
+    let args = ["eval", saved, "--episodes", "2", "--seed", "11", "--quiet"];
+    let out = ok(&pgpe(&[&args[..], &["--csv", csv.to_str().unwrap()]].concat()));
+    assert!(out.contains("metrics  success 1.000   held 1.000"), "{out}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("episode,seed,return,steps,success,held"));
+    assert!(lines.all(|l| l.ends_with(",1,1")), "{text}");
+    let out = ok(&pgpe(&[&args[..], &["--json"]].concat()));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["metrics"], serde_json::json!({"success": 1.0, "held": 1.0}), "{out}");
 }
 
 #[test]
