@@ -20,7 +20,7 @@
 //! | one run: the training loop and its learning curve | [`train`] |
 //! | experiments: arms × runs, curves | [`experiment`] |
 //! | CSV / JSON / SVG+PNG output, saved controllers, each arm's best run | [`output`] |
-//! | timing the optimiser, environment steps per second | [`bench`] |
+//! | timing the optimiser, environment steps per second | [`bench`](mod@bench) |
 //! | seeded randomness | [`rng`] |
 //! | toy tasks for tests and examples | [`testing`] |
 //!
