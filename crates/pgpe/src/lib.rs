@@ -22,7 +22,7 @@
 //! | experiments: arms × runs, stages (curricula), curves | [`experiment`] |
 //! | observers: progress, per-generation logs, hooks after runs and stages | [`observe`] |
 //! | CSV / JSON / SVG+PNG output, saved controllers, each arm's best run | [`output`] |
-//! | timing the optimiser, environment steps per second | [`bench`] |
+//! | timing the optimiser, environment steps per second | [`bench`](mod@bench) |
 //! | seeded randomness | [`rng`] |
 //! | toy tasks for tests and examples | [`testing`] |
 //!
