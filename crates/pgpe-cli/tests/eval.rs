@@ -109,11 +109,16 @@ fn eval_replays_what_render_draws_and_summarises_the_csv() {
 #[test]
 fn a_grasp_controller_reports_its_success_and_held_metrics() {
     // The best phase-1 controller of the paper-scale curriculum, which grasps and lifts.
-    let saved = concat!(env!("CARGO_MANIFEST_DIR"), "/../pgpe-envs/tests/data/grasp_phase1.json");
+    let saved = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../pgpe-envs/tests/data/grasp_phase1.json"
+    );
     let tmp = tempfile::tempdir().unwrap();
     let csv = tmp.path().join("grasp.csv");
     let args = ["eval", saved, "--episodes", "2", "--seed", "11", "--quiet"];
-    let out = ok(&pgpe(&[&args[..], &["--csv", csv.to_str().unwrap()]].concat()));
+    let out = ok(&pgpe(
+        &[&args[..], &["--csv", csv.to_str().unwrap()]].concat(),
+    ));
     assert!(out.contains("metrics  success 1.000   held 1.000"), "{out}");
     let text = std::fs::read_to_string(&csv).unwrap();
     let mut lines = text.lines();
@@ -121,7 +126,11 @@ fn a_grasp_controller_reports_its_success_and_held_metrics() {
     assert!(lines.all(|l| l.ends_with(",1,1")), "{text}");
     let out = ok(&pgpe(&[&args[..], &["--json"]].concat()));
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    assert_eq!(v["metrics"], serde_json::json!({"success": 1.0, "held": 1.0}), "{out}");
+    assert_eq!(
+        v["metrics"],
+        serde_json::json!({"success": 1.0, "held": 1.0}),
+        "{out}"
+    );
 }
 
 #[test]

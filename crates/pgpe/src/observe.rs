@@ -273,19 +273,19 @@ impl Observer for JsonLog {
         };
         text.push('\n');
         let mut out = self.out.lock().unwrap_or_else(|e| e.into_inner());
-        if out.1.is_none() {
-            if let Err(e) = out.0.write_all(text.as_bytes()) {
-                out.1 = Some(e);
-            }
+        if out.1.is_none()
+            && let Err(e) = out.0.write_all(text.as_bytes())
+        {
+            out.1 = Some(e);
         }
     }
 
     fn on_experiment(&self, _done: &ExperimentDone<'_>) {
         let mut out = self.out.lock().unwrap_or_else(|e| e.into_inner());
-        if out.1.is_none() {
-            if let Err(e) = out.0.flush() {
-                out.1 = Some(e);
-            }
+        if out.1.is_none()
+            && let Err(e) = out.0.flush()
+        {
+            out.1 = Some(e);
         }
     }
 }

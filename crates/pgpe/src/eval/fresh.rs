@@ -16,10 +16,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use rayon::prelude::*;
 
-use super::{Scratch, rollout};
-use crate::env::{Env, MakeEnv, Metric};
+use super::Worker;
+use crate::env::{MakeEnv, Metric};
 use crate::experiment::mean_std;
-use crate::policy::{Policy, PolicySpec};
+use crate::policy::PolicySpec;
 use crate::{Error, Result};
 
 /// One evaluation episode.
@@ -145,32 +145,19 @@ pub fn evaluate_fresh(
     let episodes = (0..episodes)
         .into_par_iter()
         .map_init(
-            || -> Result<(Box<dyn Env>, Box<dyn Policy>, Scratch)> {
-                let env = make.make()?;
-                let p = policy.build(env.observation_space().dim(), env.action_space().dim());
-                let scratch = Scratch::for_env(env.as_ref());
-                Ok((env, p, scratch))
-            },
+            || Worker::new(make, policy),
             |worker, e| {
-                let (env, p, scratch) = worker
+                let worker = worker
                     .as_mut()
                     .map_err(|e| Error::invalid("env", e.to_string()))?;
                 let seed = seed.wrapping_add(e);
-                let episode = rollout(
-                    env.as_mut(),
-                    p.as_mut(),
-                    params,
-                    seed,
-                    None,
-                    scratch,
-                    |_| (),
-                );
+                let (episode, metrics) = worker.play_fresh(params, seed);
                 progress(played.fetch_add(1, Ordering::Relaxed) + 1);
                 Ok(Outcome {
                     seed,
                     ret: episode.ret,
                     steps: episode.steps,
-                    metrics: env.episode_metrics(),
+                    metrics,
                 })
             },
         )
@@ -182,6 +169,7 @@ pub fn evaluate_fresh(
 mod tests {
     use super::*;
     use crate::env::{MakeEnv, Metric};
+    use crate::eval::{Scratch, rollout};
     use crate::testing::LinearSystem;
 
     fn outcome(ret: f64, steps: u32) -> Outcome {

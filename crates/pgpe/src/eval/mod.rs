@@ -24,7 +24,7 @@ pub use parallel::RayonEvaluator;
 
 use rand::RngExt;
 
-use crate::env::{Env, MakeEnv};
+use crate::env::{Env, MakeEnv, Metric};
 use crate::policy::{Policy, PolicySpec};
 use crate::rng::{Rng, Stream, derive_seed, rng_from_seed, standard_normal};
 use crate::strategy::{ActionNoise, Population};
@@ -258,6 +258,14 @@ impl Worker {
             |_| (),
         )
         .ret
+    }
+
+    /// The episode of `seed` played by `params` without exploration, and the metrics the
+    /// environment reports of it.
+    pub(crate) fn play_fresh(&mut self, params: &[f64], seed: u64) -> (Episode, Vec<Metric>) {
+        let (env, policy) = (self.env.as_mut(), self.policy.as_mut());
+        let episode = rollout(env, policy, params, seed, None, &mut self.scratch, |_| ());
+        (episode, self.env.episode_metrics())
     }
 }
 
