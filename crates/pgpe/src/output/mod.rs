@@ -21,6 +21,10 @@
 //! A trained controller is kept as a [`SavedController`] (`pgpe train --save`), and
 //! [`save_best_runs`] writes each arm's [`best_run`] as one (`best_<arm>.json`, named by
 //! [`best_file_name`]).
+//!
+//! [`status`] tells how far the experiment in a folder has got from its `runs/`, also
+//! while another process writes it, and [`write_partial`] draws the saved runs to
+//! `partial/` (`pgpe status DIR`).
 
 mod best;
 mod csv;
@@ -29,6 +33,7 @@ mod json;
 #[cfg(feature = "plot")]
 mod plot;
 mod saved;
+mod status;
 mod store;
 
 use std::path::Path;
@@ -45,6 +50,9 @@ pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
 pub use saved::SavedController;
+pub use status::{
+    PACE_RUNS, PARTIAL_DIR, Session, State, Status, status, status_at, write_partial,
+};
 pub use store::{
     EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer, run_file_name,
 };
