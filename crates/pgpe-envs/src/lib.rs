@@ -29,7 +29,7 @@
 //! use pgpe::env::MakeEnv;
 //! use pgpe_envs::EnvConfig;
 //!
-//! let mut env = EnvConfig::default().make();
+//! let mut env = EnvConfig::default().make()?;
 //! let mut obs = [0.0; 4];
 //! env.reset(Some(1), &mut obs);
 //! let mut ret = 0.0;
@@ -45,6 +45,7 @@
 //!     }
 //! }
 //! assert!(ret > -150.0);
+//! # Ok::<(), pgpe::Error>(())
 //! ```
 
 #![warn(missing_docs)]

@@ -35,7 +35,7 @@ impl Default for RenderOptions {
     }
 }
 
-/// What [`render`] wrote.
+/// What [`render`](crate::render::render) wrote.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rendered {
     /// The animated GIF.

@@ -5,7 +5,7 @@
 //! [`evaluate_fresh`] plays a parameter vector (a run's final centre μ, no exploration) on
 //! `episodes` episodes, episode e reset with seed `seed + e` (wrapping; training resets
 //! with derived seeds, not these), and collects each episode's return, length and the
-//! environment's episode metrics ([`Env::episode_metrics`]: the grasping arm's success and
+//! environment's episode metrics ([`Env::episode_metrics`](crate::env::Env::episode_metrics): the grasping arm's success and
 //! held flags).
 //!
 //! Episodes run in parallel on the current rayon pool; each is a pure function of its seed
@@ -31,7 +31,7 @@ pub struct Outcome {
     pub ret: f64,
     /// Steps played.
     pub steps: u32,
-    /// The environment's metrics of the episode ([`Env::episode_metrics`]).
+    /// The environment's metrics of the episode ([`Env::episode_metrics`](crate::env::Env::episode_metrics)).
     pub metrics: Vec<Metric>,
 }
 
@@ -94,7 +94,7 @@ impl Evaluation {
         }
     }
 
-    /// The names of the environment's episode metrics ([`Env::episode_metrics`]), in
+    /// The names of the environment's episode metrics ([`Env::episode_metrics`](crate::env::Env::episode_metrics)), in
     /// its order (those of the first episode).
     pub fn metric_names(&self) -> Vec<&'static str> {
         self.episodes

@@ -9,8 +9,8 @@
 //! a return depends only on (candidate, seed): the sequential and the parallel
 //! evaluators give bitwise-identical results for any thread count.
 //!
-//! A population with [`ActionNoise`] (REINFORCE, eNAC) is played with
-//! [`rollout_explored`] through [`Evaluator::evaluate_scored`], which also writes each
+//! A population with [`ActionNoise`] (REINFORCE, eNAC) is played with [`Explore`]
+//! through [`Evaluator::evaluate_scored`], which also writes each
 //! episode's score row Σ_t ∇ log π(a_t|s_t) with respect to (θ, σ)
 //! ([`crate::strategy::explore`] has the equations). The noise of an episode is drawn
 //! from `derive_seed(seed, ActionNoise, 0)` of its episode seed, so scores too are

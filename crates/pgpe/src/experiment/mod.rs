@@ -266,7 +266,7 @@ pub fn run_experiment<E: MakeEnv + Clone>(
 /// (in any order; e.g. read back from disk after an interruption): plays only the
 /// missing (arm, run) pairs and aggregates all of them, so the result is exactly that
 /// of one uninterrupted [`run_experiment`] (runs are independent and seeded by their
-/// index). The observer's counts ([`RunDone`](crate::observe::RunDone)) count the
+/// index). The observer's counts ([`RunDone`]) count the
 /// missing runs only. A finished run that cannot belong to `cfg` (arm or run out of
 /// range, another seed or curve grid, given twice) is an [`Error::InvalidConfig`] naming
 /// `finished[i]`, before anything runs.

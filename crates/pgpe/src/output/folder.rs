@@ -44,8 +44,9 @@ pub fn log_path<E>(out: &Path, cfg: &ExperimentConfig<E>) -> Option<PathBuf> {
     cfg.log.as_ref().map(|p| out.join(p))
 }
 
-/// Plays `cfg` into the folder `out` (created if needed) on the current rayon pool, as
-/// the [module docs](self) say; `observer` sees every generation and run as well. The
+/// Plays `cfg` into the folder `out` (created if needed) on the current rayon pool: runs
+/// into `runs/` as they finish, the `log` if asked for, then the outputs and the best
+/// controllers; `observer` sees every generation and run as well. The
 /// experiment's `log` is not part of what a resume compares: it may be set or dropped.
 ///
 /// Errors: the config's, the folder's or a file's ([`Error::Io`] naming it, `--resume`
