@@ -127,7 +127,7 @@ fn modified(runs: &Path, arm: usize, run: usize) -> Option<SystemTime> {
 
 /// The recent time per run from the times runs were saved: the mean interval between
 /// consecutive saves over the last [`PACE_RUNS`] saves, without intervals longer than five
-/// times their median (stops between sessions). `None` before two saves.
+/// times their median (the writer stopped for a while). `None` before two saves.
 fn pace(saved_at: &[SystemTime]) -> Option<Duration> {
     let mut times = saved_at.to_vec();
     times.sort();
@@ -182,7 +182,7 @@ mod tests {
         assert_eq!(pace(&at(&[100])), None);
         // saved out of order; intervals 60, 120, 60: mean 80
         assert_eq!(pace(&at(&[340, 100, 160, 280])), Some(s(80)));
-        // a 2000 s stop between sessions (more than 5 × the median 60) is left out
+        // a 2000 s stop of the writer (more than 5 × the median 60) is left out
         assert_eq!(
             pace(&at(&[0, 60, 120, 2120, 2180, 2270])),
             Some(Duration::from_millis(67_500))
