@@ -166,26 +166,10 @@ fn normal_tails(n: usize, ties: &[usize], w2: usize) -> (f64, f64) {
     (normal_cdf(z_below), 1.0 - normal_cdf(z_above))
 }
 
-/// Φ(z), the standard normal distribution function (|error| < 1.2·10⁻⁷ relative to
-/// erfc).
+/// Φ(z), the standard normal distribution function, through `libm`'s erfc (accurate to
+/// about one unit in the last place, also far out in the tails).
 pub(crate) fn normal_cdf(z: f64) -> f64 {
-    0.5 * erfc(-z / std::f64::consts::SQRT_2)
-}
-
-/// The complementary error function (Numerical Recipes' Chebyshev fit, |error| < 1.2e-7).
-fn erfc(x: f64) -> f64 {
-    let z = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * z);
-    let poly = -z * z - 1.265_512_23
-        + t * (1.000_023_68
-            + t * (0.374_091_96
-                + t * (0.096_784_18
-                    + t * (-0.186_288_06
-                        + t * (0.278_868_07
-                            + t * (-1.135_203_98
-                                + t * (1.488_515_87 + t * (-0.822_152_23 + t * 0.170_872_77))))))));
-    let r = t * poly.exp();
-    if x >= 0.0 { r } else { 2.0 - r }
+    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2)
 }
 
 #[cfg(test)]

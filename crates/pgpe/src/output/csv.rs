@@ -1,13 +1,12 @@
-//! `curves.csv` and `runs.csv`: writing, and reading both back.
+//! `curves.csv` and `runs.csv`: writing, and reading both back, through the `csv` crate.
 //!
 //! The dialect is RFC 4180 with `\n` line ends: a field is quoted only when it contains a
 //! comma, a quote or a line break, and quotes inside are doubled. Floats use Rust's `{}`
 //! (shortest round-trip representation; `NaN`, `inf`, `-inf` for non-finite values), so
-//! reading a file back gives bitwise-equal numbers.
+//! reading a file back gives bitwise-equal numbers. Reading accepts `\r\n` line ends and
+//! skips blank lines.
 
-use std::borrow::Cow;
 use std::collections::HashMap;
-use std::fmt::Write as _;
 use std::path::Path;
 
 use super::write_file;
@@ -20,45 +19,63 @@ const CURVES_HEADER: [&str; 5] = ["arm", "episode", "mean", "std", "runs"];
 /// Header line of `runs.csv`.
 const RUNS_HEADER: [&str; 5] = ["arm", "run", "seed", "episode", "value"];
 
-/// `field`, quoted if it contains a comma, a quote or a line break.
-pub(crate) fn quote(field: &str) -> Cow<'_, str> {
-    if field.contains([',', '"', '\n', '\r']) {
-        Cow::Owned(format!("\"{}\"", field.replace('"', "\"\"")))
-    } else {
-        Cow::Borrowed(field)
+/// The CSV text of `header` and `rows` (each row's fields already formatted).
+fn csv_text<I>(header: &[&str], rows: I) -> String
+where
+    I: IntoIterator<Item = [String; 5]>,
+{
+    // Writing to memory cannot fail, and every field is UTF-8, so neither can the
+    // conversion back to text.
+    let mut w = ::csv::WriterBuilder::new()
+        .quote_style(::csv::QuoteStyle::Necessary)
+        .terminator(::csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    w.write_record(header).expect("writing CSV to memory");
+    for row in rows {
+        w.write_record(&row).expect("writing CSV to memory");
     }
+    let bytes = w.into_inner().expect("writing CSV to memory");
+    String::from_utf8(bytes).expect("CSV of UTF-8 fields is UTF-8")
 }
 
 /// The text of `curves.csv` for `curves`.
 pub(crate) fn curves_text(curves: &[Curve]) -> String {
-    let mut out = CURVES_HEADER.join(",");
-    out.push('\n');
-    for c in curves {
-        let label = quote(&c.label);
-        for ((episode, mean), std) in c.episodes.iter().zip(&c.mean).zip(&c.std) {
-            let _ = writeln!(out, "{label},{episode},{mean},{std},{}", c.runs);
-        }
-    }
-    out
+    let rows = curves.iter().flat_map(|c| {
+        let points = c.episodes.iter().zip(&c.mean).zip(&c.std);
+        points.map(|((episode, mean), std)| {
+            [
+                c.label.clone(),
+                episode.to_string(),
+                mean.to_string(),
+                std.to_string(),
+                c.runs.to_string(),
+            ]
+        })
+    });
+    csv_text(&CURVES_HEADER, rows)
 }
 
 /// The text of `runs.csv`: rows ordered by arm, run, episode.
 pub(crate) fn runs_text(labels: &[String], runs: &[RunResult]) -> String {
     let mut order: Vec<&RunResult> = runs.iter().collect();
     order.sort_by_key(|r| (r.arm, r.history.run));
-    let mut out = RUNS_HEADER.join(",");
-    out.push('\n');
-    for r in order {
-        let label = match labels.get(r.arm) {
-            Some(l) => quote(l),
-            None => Cow::Owned(r.arm.to_string()),
-        };
+    let rows = order.into_iter().flat_map(|r| {
+        let label = labels
+            .get(r.arm)
+            .cloned()
+            .unwrap_or_else(|| r.arm.to_string());
         let h = &r.history;
-        for (episode, value) in h.grid.iter().zip(&h.values) {
-            let _ = writeln!(out, "{label},{},{},{episode},{value}", h.run, h.seed);
-        }
-    }
-    out
+        h.grid.iter().zip(&h.values).map(move |(episode, value)| {
+            [
+                label.clone(),
+                h.run.to_string(),
+                h.seed.to_string(),
+                episode.to_string(),
+                value.to_string(),
+            ]
+        })
+    });
+    csv_text(&RUNS_HEADER, rows)
 }
 
 /// Writes `curves.csv` (header `arm,episode,mean,std,runs`, one row per arm × grid
@@ -84,9 +101,18 @@ pub fn read_curves(path: &Path) -> Result<Vec<Curve>> {
     })
 }
 
-/// The records of a CSV text after its header line, which must be `header`.
-fn records_after<'a>(text: &'a str, header: &[&str]) -> std::result::Result<Records<'a>, String> {
-    let mut records = Records::new(text);
+/// The records of a CSV text after its header line, which must be `header`: each as
+/// (line of the record's start, fields).
+fn records_after(
+    text: &str,
+    header: &[&str],
+) -> std::result::Result<impl Iterator<Item = RecordResult>, String> {
+    let mut records = ::csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .from_reader(text.as_bytes())
+        .into_records()
+        .map(record);
     let (_, found) = records
         .next()
         .transpose()?
@@ -99,6 +125,18 @@ fn records_after<'a>(text: &'a str, header: &[&str]) -> std::result::Result<Reco
         ));
     }
     Ok(records)
+}
+
+/// One record: the line it starts on and its fields, or a one-line message.
+type RecordResult = std::result::Result<(usize, Vec<String>), String>;
+
+/// A record of the `csv` reader as (line of its start, fields); an error names the line.
+fn record(r: std::result::Result<::csv::StringRecord, ::csv::Error>) -> RecordResult {
+    let line = |p: Option<&::csv::Position>| p.map_or(0, |p| p.line() as usize);
+    match r {
+        Ok(r) => Ok((line(r.position()), r.iter().map(str::to_string).collect())),
+        Err(e) => Err(format!("line {}: {e}", line(e.position()))),
+    }
 }
 
 /// Parses the text of a `curves.csv`; the error is a one-line message with the line
@@ -259,124 +297,6 @@ fn parse_field<T: std::str::FromStr>(
     })
 }
 
-/// Iterator over the records of a CSV text: `(line of the record's start, fields)`.
-/// Blank lines are skipped.
-struct Records<'a> {
-    chars: std::iter::Peekable<std::str::Chars<'a>>,
-    line: usize,
-    failed: bool,
-}
-
-impl<'a> Records<'a> {
-    fn new(text: &'a str) -> Self {
-        Records {
-            chars: text.chars().peekable(),
-            line: 1,
-            failed: false,
-        }
-    }
-
-    /// Consumes a line end (`\n` or `\r\n`) if one comes next.
-    fn eat_line_end(&mut self) -> bool {
-        match self.chars.peek() {
-            Some('\n') => {
-                self.chars.next();
-                self.line += 1;
-                true
-            }
-            Some('\r') => {
-                self.chars.next();
-                if self.chars.peek() == Some(&'\n') {
-                    self.chars.next();
-                }
-                self.line += 1;
-                true
-            }
-            _ => false,
-        }
-    }
-
-    /// Reads one record; the iterator is at the start of a non-empty line.
-    fn record(&mut self) -> std::result::Result<Vec<String>, String> {
-        let start = self.line;
-        let mut fields = Vec::new();
-        loop {
-            let mut field = String::new();
-            if self.chars.peek() == Some(&'"') {
-                self.chars.next();
-                loop {
-                    match self.chars.next() {
-                        None => {
-                            return Err(format!(
-                                "line {start}: quoted field not closed before the end of the file"
-                            ));
-                        }
-                        Some('"') if self.chars.peek() == Some(&'"') => {
-                            self.chars.next();
-                            field.push('"');
-                        }
-                        Some('"') => break,
-                        Some(c) => {
-                            if c == '\n' {
-                                self.line += 1;
-                            }
-                            field.push(c);
-                        }
-                    }
-                }
-                match self.chars.peek() {
-                    None | Some(',' | '\n' | '\r') => {}
-                    Some(c) => {
-                        return Err(format!(
-                            "line {}: unexpected {c:?} after a closing quote",
-                            self.line
-                        ));
-                    }
-                }
-            } else {
-                while let Some(&c) = self.chars.peek() {
-                    match c {
-                        ',' | '\n' | '\r' => break,
-                        '"' => {
-                            return Err(format!(
-                                "line {}: quote inside an unquoted field",
-                                self.line
-                            ));
-                        }
-                        _ => {
-                            field.push(c);
-                            self.chars.next();
-                        }
-                    }
-                }
-            }
-            fields.push(field);
-            if self.chars.peek() == Some(&',') {
-                self.chars.next();
-            } else {
-                self.eat_line_end();
-                return Ok(fields);
-            }
-        }
-    }
-}
-
-impl Iterator for Records<'_> {
-    type Item = std::result::Result<(usize, Vec<String>), String>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        if self.failed {
-            return None;
-        }
-        while self.eat_line_end() {}
-        self.chars.peek()?;
-        let line = self.line;
-        let record = self.record();
-        self.failed = record.is_err();
-        Some(record.map(|fields| (line, fields)))
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -391,14 +311,23 @@ mod tests {
         }
     }
 
+    /// The label field of a curves.csv row as written.
+    fn written_label(label: &str) -> String {
+        let text = curves_text(&[curve(label, vec![1.0], vec![0.0])]);
+        let row = text.strip_prefix("arm,episode,mean,std,runs\n").unwrap();
+        row.strip_suffix(",20,1,0,3\n").unwrap().to_string()
+    }
+
     #[test]
     fn quoting_only_when_needed() {
-        assert_eq!(quote("PGPE (SyS)"), "PGPE (SyS)");
-        assert_eq!(quote(" spaced "), " spaced ");
-        assert_eq!(quote("a,b"), "\"a,b\"");
-        assert_eq!(quote("say \"hi\""), "\"say \"\"hi\"\"\"");
-        assert_eq!(quote("two\nlines"), "\"two\nlines\"");
-        assert_eq!(quote("cr\r"), "\"cr\r\"");
+        assert_eq!(written_label("PGPE (SyS)"), "PGPE (SyS)");
+        assert_eq!(written_label(" spaced "), " spaced ");
+        assert_eq!(written_label(""), "");
+        assert_eq!(written_label("a,b"), "\"a,b\"");
+        assert_eq!(written_label("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(written_label("two\nlines"), "\"two\nlines\"");
+        assert_eq!(written_label("cr\r"), "\"cr\r\"");
+        assert_eq!(written_label("#hash; tab\t"), "#hash; tab\t");
     }
 
     #[test]
@@ -500,16 +429,9 @@ mod tests {
                 "line 4: std",
             ),
             (
-                &format!("{h}\"open,10,1,0,2\n"),
-                "line 2: quoted field not closed",
-            ),
-            (
-                &format!("{h}\"a\"x,10,1,0,2\n"),
-                "line 2: unexpected 'x' after a closing quote",
-            ),
-            (
-                &format!("{h}a\"b,10,1,0,2\n"),
-                "line 2: quote inside an unquoted field",
+                // a quote never closed takes the rest of the file into one field
+                &format!("{h}\"open,10,1,0,2\na,20,1,0,2\n"),
+                "line 2: expected 5 fields, found 1",
             ),
             (
                 &format!("{h}a,10,1,0,2\na,10,1,0,2\n"),
@@ -528,6 +450,16 @@ mod tests {
             );
             assert!(!err.contains('\n'), "multi-line message {err:?}");
         }
+    }
+
+    #[test]
+    fn stray_quotes_are_read_as_text() {
+        // as most CSV readers do: text after a closing quote and a quote inside an
+        // unquoted field are kept
+        let h = "arm,episode,mean,std,runs\n";
+        let curves = parse_curves(&format!("{h}\"a\"x,10,1,0,2\na\"b,10,1,0,2\n")).unwrap();
+        let labels: Vec<&str> = curves.iter().map(|c| c.label.as_str()).collect();
+        assert_eq!(labels, ["ax", "a\"b"]);
     }
 
     #[test]
