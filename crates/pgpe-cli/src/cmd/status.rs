@@ -52,13 +52,13 @@ fn print_status(dir: &Path, st: &Status<EnvConfig>) {
     if let Some(ago) = st.last_saved {
         println!("last run saved {} ago", short_duration(ago));
     }
-    if let State::Running { pid, session } = st.state {
+    if let State::Running { pid, stint } = st.state {
         let pid = pid.map_or("a process".to_string(), |p| format!("process {p}"));
-        match session {
-            Some(session) => {
-                let new = session.saved;
+        match stint {
+            Some(stint) => {
+                let new = stint.saved;
                 let runs = if new == 1 { "run" } else { "runs" };
-                let running = short_duration(session.elapsed);
+                let running = short_duration(stint.elapsed);
                 print!("{pid} has saved {new} {runs} in {running}");
             }
             None => print!("{pid} is writing it"),

@@ -9,7 +9,7 @@
 //!
 //! The pace of a running experiment is the mean interval between the last [`PACE_RUNS`]
 //! saves (the run files' modification times), without intervals longer than five times
-//! their median: a stop between two sessions does not slow the estimate.
+//! their median: a stop of the writer does not slow the estimate.
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
@@ -58,7 +58,7 @@ pub enum State {
         /// Its process id, when the lock file says.
         pid: Option<u32>,
         /// Since when it writes, when the lock file says.
-        session: Option<Session>,
+        stint: Option<Stint>,
     },
     /// No process writes the folder and every run is saved.
     Finished,
@@ -68,7 +68,7 @@ pub enum State {
 
 /// The work of the process writing a store since it took the lock.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Session {
+pub struct Stint {
     /// How long ago it took the lock.
     pub elapsed: Duration,
     /// Runs saved since then.
@@ -113,7 +113,7 @@ pub fn status_at<E: Serialize + DeserializeOwned>(
     let state = match RunStore::writer(dir) {
         Some(Writer { pid, since }) => State::Running {
             pid,
-            session: since.map(|since| Session {
+            stint: since.map(|since| Stint {
                 elapsed: ago(since),
                 saved: saved_at.iter().filter(|&&t| t >= since).count(),
             }),
@@ -181,7 +181,7 @@ fn modified(runs: &Path, arm: usize, run: usize) -> Option<SystemTime> {
 
 /// The recent time per run from the times runs were saved: the mean interval between
 /// consecutive saves over the last [`PACE_RUNS`] saves, without intervals longer than five
-/// times their median (stops between sessions). `None` before two saves.
+/// times their median (stops of the writer). `None` before two saves.
 fn pace(saved_at: &[SystemTime]) -> Option<Duration> {
     let mut times = saved_at.to_vec();
     times.sort();
@@ -227,7 +227,7 @@ mod tests {
         assert_eq!(pace(&at(&[100])), None);
         // saved out of order; intervals 60, 120, 60: mean 80
         assert_eq!(pace(&at(&[340, 100, 160, 280])), Some(s(80)));
-        // a 2000 s stop between sessions (more than 5 × the median 60) is left out
+        // a 2000 s stop between stints (more than 5 × the median 60) is left out
         assert_eq!(
             pace(&at(&[0, 60, 120, 2120, 2180, 2270])),
             Some(Duration::from_millis(67_500))
@@ -283,17 +283,17 @@ mod tests {
         store.save(&result.runs[0]).unwrap();
         store.save(&result.runs[1]).unwrap();
         let since = RunStore::writer(tmp.path()).unwrap().since.unwrap();
-        // one run saved by an earlier session, one by this one
+        // one run saved by an earlier stint, one by this one
         saved_at(tmp.path(), 0, 0, since - s(100));
         saved_at(tmp.path(), 0, 1, since + s(30));
         let st = status_at::<String>(tmp.path(), since + s(600)).unwrap();
-        let session = Session {
+        let stint = Stint {
             elapsed: s(600),
             saved: 1,
         };
         let running = State::Running {
             pid: Some(std::process::id()),
-            session: Some(session),
+            stint: Some(stint),
         };
         assert_eq!((st.saved, st.state), (2, running));
         assert_eq!(st.last_saved, Some(s(570)));
