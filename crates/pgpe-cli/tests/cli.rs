@@ -83,6 +83,69 @@ fn thread_count_does_not_change_results() {
 }
 
 #[test]
+fn a_log_records_every_generation_and_changes_no_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let plain = tmp.path().join("plain");
+    let logged = tmp.path().join("logged");
+    let log = tmp.path().join("gens.jsonl");
+    let smoke = smoke();
+    let run = |out: &Path, extra: &[&str]| {
+        let args = [
+            &["run", &smoke, "--out", out.to_str().unwrap(), "--quiet"][..],
+            extra,
+        ];
+        ok(&pgpe(&args.concat()));
+    };
+    run(&plain, &[]);
+    run(&logged, &["--log", log.to_str().unwrap()]);
+    for f in ["runs.csv", "curves.csv", "summary.json"] {
+        let read = |dir: &Path| std::fs::read(dir.join(f)).unwrap();
+        assert_eq!(read(&plain), read(&logged), "{f}");
+    }
+    // smoke: 3 runs × 200 episodes; SyS plays 2 per generation, no SyS 1
+    let text = std::fs::read_to_string(&log).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3 * 100 + 3 * 200);
+    let last_of = |arm: &str, run: u64| {
+        lines
+            .iter()
+            .filter(|l| l["arm"] == arm && l["run"] == run)
+            .map(|l| l["episodes"].as_u64().unwrap())
+            .max()
+    };
+    assert_eq!(last_of("PGPE (SyS)", 2), Some(200));
+    assert_eq!(last_of("PGPE (no SyS)", 0), Some(200));
+    for key in [
+        "generation",
+        "mean_return",
+        "best_return",
+        "mean_sigma",
+        "center_norm",
+        "seconds",
+    ] {
+        assert!(!lines[0][key].is_null(), "{key}: {}", lines[0]);
+    }
+    // `log = "FILE"` in the file lies inside the output folder
+    let file = tmp.path().join("logged.toml");
+    let text = std::fs::read_to_string(&smoke).unwrap();
+    let text = text.replacen("[[arms]]", "log = \"inside.jsonl\"\n\n[[arms]]", 1);
+    std::fs::write(&file, text).unwrap();
+    let inside = tmp.path().join("inside");
+    ok(&pgpe(&[
+        "run",
+        file.to_str().unwrap(),
+        "--out",
+        inside.to_str().unwrap(),
+        "--quiet",
+    ]));
+    let text = std::fs::read_to_string(inside.join("inside.jsonl")).unwrap();
+    assert_eq!(text.lines().count(), 900);
+}
+
+#[test]
 fn overrides_change_the_shape() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("o");

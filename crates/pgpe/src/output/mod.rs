@@ -50,9 +50,7 @@ pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
 pub use saved::SavedController;
-pub use status::{
-    PACE_RUNS, PARTIAL_DIR, Session, State, Status, status, status_at, write_partial,
-};
+pub use status::{PACE_RUNS, PARTIAL_DIR, State, Status, Stint, status, status_at, write_partial};
 pub use store::{
     EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer, run_file_name,
 };
