@@ -75,8 +75,8 @@ pub mod prelude {
     pub use crate::observe::Observer;
     pub use crate::policy::{Activation, ParamInit, Policy, PolicySpec};
     pub use crate::strategy::{
-        EnacConfig, EsConfig, Normalization, PgpeConfig, Population, ReinforceConfig, SigmaUpdate,
-        SpsaConfig, Strategy, StrategyConfig, TaskInfo,
+        EnacConfig, EsConfig, Normalization, PgpeConfig, Population, ReinforceConfig, SearchSpace,
+        SigmaUpdate, SpsaConfig, Strategy, StrategyConfig, TaskInfo,
     };
     pub use crate::train::{EpisodeSeeds, Learner, Run, RunHistory, TrainConfig, train};
     pub use crate::{Error, Result};

@@ -3,7 +3,7 @@
 
 use pgpe::prelude::*;
 use pgpe::rng::rng_from_seed;
-use pgpe::strategy::Selection;
+use pgpe::strategy::{SearchSpace, Selection};
 use pgpe::testing::Quadratic;
 
 fn variants() -> Vec<StrategyConfig> {
@@ -91,7 +91,12 @@ fn ask_tell_contract() {
         assert_eq!(pop.len(), s.popsize());
         assert_eq!(pop.dim(), s.dim());
         assert!(s.tell(&vec![0.0; pop.len() + 1]).is_err(), "wrong length");
-        // action-space strategies need one score row per candidate (empty otherwise)
+        // the search space says whether a plain ask/tell loop works: action-space
+        // strategies put action noise into the population and need one score row per
+        // candidate (empty otherwise)
+        let actions = s.search_space() == SearchSpace::Actions;
+        assert_eq!(pop.action_noise().is_some(), actions, "{cfg:?}");
+        assert_eq!(pop.score_dim() > 0, actions, "{cfg:?}");
         let scores = vec![0.0; pop.len() * pop.score_dim()];
         if pop.score_dim() > 0 {
             assert!(s.tell(&vec![0.0; pop.len()]).is_err(), "scores missing");
