@@ -637,7 +637,6 @@ impl Observer for Report {
             held,
             wall_s: start.elapsed().as_secs_f64(),
         };
-        *start = Instant::now();
         if let Some(out) = &self.out {
             write_phase(out, &phase, result)?;
         }
@@ -645,6 +644,8 @@ impl Observer for Report {
         if let Some(out) = &self.out {
             write_curriculum(out, result)?;
         }
+        // the next phase's time: its training and its rates, not this phase's files
+        *start = Instant::now();
         Ok(())
     }
 }
@@ -683,8 +684,12 @@ pub fn run_curriculum(
         .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
     let report = Report::new(cfg, curriculum, out)
         .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
-    let log = out
-        .and_then(|out| log_path(out, cfg))
+    // the first phase's time starts here, after the checks
+    let log_file = match out {
+        Some(out) => log_path(out, cfg),
+        None => cfg.log.clone(),
+    };
+    let log = log_file
         .map(|path| JsonLog::create(&path, cfg.labels()))
         .transpose()
         .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
@@ -693,11 +698,12 @@ pub fn run_curriculum(
         None => run_stages(cfg, &stages, Vec::new(), &(&report, observer)),
     };
     let result = report.into_result();
-    if let Some(log) = log {
-        log.finish().map_err(|e| fail(e, result.clone()))?;
-    }
+    let logged = log.map(JsonLog::finish).transpose();
     match outcome {
-        Ok(_) => Ok(result),
+        Ok(_) => match logged {
+            Ok(_) => Ok(result),
+            Err(e) => Err(fail(e, result)),
+        },
         Err(f) => {
             let ExperimentFailure { error, stage, .. } = *f;
             Err(Box::new(CurriculumFailure {

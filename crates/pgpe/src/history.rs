@@ -8,7 +8,8 @@ use serde::{Deserialize, Serialize};
 pub struct RunHistory {
     /// Run index.
     pub run: usize,
-    /// The run's seed.
+    /// The seed this history's episodes derive from: the run's, or in a staged
+    /// experiment its stage's (`derive_seed(run seed, Episode, k)`).
     pub seed: u64,
     /// Episode grid of the curve.
     pub grid: Vec<u64>,

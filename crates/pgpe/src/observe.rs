@@ -14,8 +14,10 @@
 //!
 //! Runs play in parallel, so the methods take `&self` and observers are `Sync` (counters
 //! in atomics, files behind a mutex); events of different runs arrive in any order, the
-//! events of one run in its order. An error returned by `on_run` or `on_stage` is reported
-//! like a failed run; nothing an observer does changes a result.
+//! events of one run in its order. An error returned by `on_run` is reported like a
+//! failed run; one returned by `on_stage` stops the experiment after that stage; nothing
+//! an observer does changes a result. An experiment refused before any run
+//! starts (an invalid configuration) sends no event.
 //!
 //! `()` is the no-op observer; a pair `(a, b)` is both, in order; a reference observes as
 //! what it refers to. [`Progress`] counts episodes for a progress bar, [`JsonLog`] writes
@@ -65,7 +67,8 @@ pub struct RunDone<'a> {
     pub stage: usize,
     /// The finished run: its arm and history.
     pub result: &'a RunResult,
-    /// Runs finished so far in this call over all arms and stages, this one included.
+    /// Runs that ended so far in this call over all arms and stages, this one included
+    /// (a run that failed counts too, without an event of its own).
     pub done: usize,
     /// Runs this call plays over all arms and stages (runs already finished before a
     /// resume are not counted).
@@ -246,7 +249,19 @@ pub struct JsonLog {
 impl JsonLog {
     /// Creates (or truncates) `path`; `labels` are the arms' labels by index.
     pub fn create(path: &Path, labels: Vec<String>) -> Result<Self> {
-        let file = std::fs::File::create(path).map_err(|e| Error::io(path, e))?;
+        JsonLog::open(path, labels, false)
+    }
+
+    /// Opens `path` to add lines at its end when `append` (creating it if needed), or
+    /// as [`create`](JsonLog::create) does.
+    pub fn open(path: &Path, labels: Vec<String>, append: bool) -> Result<Self> {
+        let file = std::fs::OpenOptions::new()
+            .create(true)
+            .write(true)
+            .append(append)
+            .truncate(!append)
+            .open(path)
+            .map_err(|e| Error::io(path, e))?;
         Ok(JsonLog {
             labels,
             path: path.to_path_buf(),

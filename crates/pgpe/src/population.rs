@@ -25,7 +25,7 @@ pub struct ActionNoise {
 /// owned by the caller and reused across generations (no allocation once sized), and,
 /// for the action-space strategies (REINFORCE, eNAC), the [`ActionNoise`] every candidate
 /// is played with.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 #[serde(try_from = "Wire", into = "Wire")]
 pub struct Population {
     dim: usize,
@@ -105,11 +105,23 @@ impl Population {
     }
 }
 
-/// The serde form of a [`Population`]: checked when read back.
+/// Two populations are equal when their candidates and their action noise are (a
+/// buffer kept for reuse after the noise was cleared does not count).
+impl PartialEq for Population {
+    fn eq(&self, other: &Self) -> bool {
+        self.dim == other.dim
+            && self.params == other.params
+            && self.action_noise() == other.action_noise()
+    }
+}
+
+/// The serde form of a [`Population`]: checked when read back; non-finite parameters as
+/// `"NaN"`, `"inf"`, `"-inf"`, as in the run files.
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct Wire {
     dim: usize,
+    #[serde(with = "crate::serde_float::vec")]
     params: Vec<f64>,
     action_noise: Option<ActionNoise>,
 }
@@ -190,6 +202,12 @@ mod tests {
         ] {
             assert!(serde_json::from_str::<Population>(bad).is_err(), "{bad}");
         }
+        // a resized population forgets its noise, and non-finite candidates read back
+        p.resize(2, 3);
+        p.row_mut(1)[2] = f64::INFINITY;
+        let back: Population = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(back, p);
+        assert!(back.action_noise().is_none());
         // an empty population of dimension 0 is fine
         let empty: Population =
             serde_json::from_str(r#"{"dim":0,"params":[],"action_noise":null}"#).unwrap();

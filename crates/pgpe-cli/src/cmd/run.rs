@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
+use pgpe::observe::Progress;
 use pgpe::output::{Start, run_in_folder};
-use pgpe_envs::curriculum::{CurriculumConfig, run_curriculum};
+use pgpe_envs::curriculum::{CurriculumConfig, run_curriculum, total_episodes};
 
 use super::Bar;
 use crate::config::{Experiment, load_experiment};
@@ -155,9 +156,13 @@ fn curriculum_run(
     c.stages(cfg).with_context(|| file.to_string())?;
     // Fail on an unwritable folder before spending the compute.
     std::fs::create_dir_all(out).with_context(|| format!("--out {}", out.display()))?;
-    let bar = Bar::runs(args.quiet);
-    let outcome = super::with_threads(args.threads, || run_curriculum(cfg, c, Some(out), &bar))?;
-    bar.finish();
+    // episodes over all arms, runs and phases: a run of a phase can take minutes
+    let bar = super::progress_bar(total_episodes(cfg, c), args.quiet, "episodes");
+    let progress = Progress::new(|n| bar.set_position(n));
+    let outcome = super::with_threads(args.threads, || {
+        run_curriculum(cfg, c, Some(out), &progress)
+    })?;
+    bar.finish_and_clear();
     let result = outcome.map_err(|f| {
         let phase = c.phases[f.stage];
         anyhow::Error::new(f.error).context(format!(

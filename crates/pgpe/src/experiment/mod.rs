@@ -6,8 +6,8 @@
 //! aggregates each arm's runs into a [`Curve`]: mean and sample standard deviation over
 //! runs at every grid point (the paper plots mean ± ½ std). [`resume_experiment`] plays
 //! only the pairs not yet finished (an interrupted experiment, its finished runs read
-//! back with [`crate::output::RunStore`]) and hands each new run to a callback as it
-//! finishes.
+//! back with [`crate::output::RunStore`]) and hands each new run to the observer's
+//! `on_run` as it finishes. [`run_stages`] carries each run through several stages.
 //!
 //! Randomness of run r (the same for every arm, so arms are compared on the same start
 //! states and the same μ_init):

@@ -73,20 +73,21 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
         }
     };
     let resumed = finished.len();
+    // a resumed experiment adds to the log of its first part
     let log = log
-        .map(|path| JsonLog::create(&path, cfg.labels()))
+        .map(|path| JsonLog::open(&path, cfg.labels(), start == Start::Resume))
         .transpose()?;
     let outcome = match &log {
         Some(log) => resume_experiment(cfg, finished, &(&store, (log, observer))),
         None => resume_experiment(cfg, finished, &(&store, observer)),
     };
-    if let Some(log) = log {
-        log.finish()?;
-    }
+    // the outputs first: a log that cannot be written loses nothing else
+    let logged = log.map(JsonLog::finish).transpose();
     match outcome {
         Ok(result) => {
             write_experiment(out, cfg, &result, None)?;
             save_best_runs(out, cfg, &result, &|r| r.history.episodes)?;
+            logged?;
             Ok(FolderRun {
                 result,
                 resumed,
@@ -152,12 +153,18 @@ mod tests {
                 .unwrap()
                 .contains("log.jsonl")
         );
-        // drop one run and resume without the log: same bytes
+        // drop one run and resume: same bytes, and the log grows by the run played again
         std::fs::remove_file(dir.path().join("runs/a1-r0.json")).unwrap();
-        let no_log = ExperimentConfig { log: None, ..cfg };
-        let again = run_in_folder(dir.path(), &no_log, Start::Resume, &()).unwrap();
+        let again = run_in_folder(dir.path(), &cfg, Start::Resume, &()).unwrap();
         assert_eq!(again.resumed, 3);
         assert_eq!((read(CURVES_CSV), read(RUNS_CSV)), (curves, runs));
+        assert_eq!(read(SUMMARY_JSON), summary);
+        let log = String::from_utf8(read("log.jsonl")).unwrap();
+        assert_eq!(log.lines().count(), 2 * 20 + 2 * 40 + 40);
+        // and without the log
+        std::fs::remove_file(dir.path().join("runs/a0-r1.json")).unwrap();
+        let no_log = ExperimentConfig { log: None, ..cfg };
+        run_in_folder(dir.path(), &no_log, Start::Resume, &()).unwrap();
         assert_eq!(read(SUMMARY_JSON), summary);
     }
 

@@ -68,15 +68,16 @@ impl<E: MakeEnv> SavedController<E> {
     }
 
     /// Plays the controller without exploration on `episodes` fresh episodes from seeds
-    /// `seed`, `seed + 1`, … ([`evaluate_fresh`]), after [`validate`](Self::validate);
-    /// `progress` gets the episodes played so far.
+    /// `seed`, `seed + 1`, … ([`evaluate_fresh`], which checks the centre); `progress`
+    /// gets the episodes played so far. Errors as [`validate`](Self::validate).
     pub fn evaluate(
         &self,
         seed: u64,
         episodes: u64,
         progress: &(dyn Fn(u64) + Sync),
     ) -> Result<Evaluation> {
-        self.validate()?;
+        self.env.validate()?;
+        self.policy.validate()?;
         evaluate_fresh(
             &self.env,
             &self.policy,
