@@ -1,8 +1,9 @@
-//! Loading experiment files with one-line errors that name the file, line and field.
+//! The one way in for configuration: experiment files (with one-line errors that name the
+//! file, line and field) and `pgpe train`'s flags, both read into an [`Experiment`].
 
 use std::path::Path;
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use pgpe::experiment::ExperimentConfig;
 use pgpe_envs::EnvConfig;
 use pgpe_envs::curriculum::CurriculumConfig;
@@ -70,6 +71,94 @@ fn parse_experiment(text: &str, path: &Path) -> Result<(Experiment, Option<Curri
     let cfg = Experiment::deserialize(Deserializer::from(root))
         .map_err(|e| one_line(&e, text, path, None))?;
     Ok((cfg, curriculum))
+}
+
+const TOP_LEVEL: [&str; 4] = ["init", "window", "record_every", "name"];
+
+fn parse_value(text: &str) -> toml::Value {
+    toml::from_str::<toml::Table>(&format!("v = {text}"))
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(text.to_string()))
+}
+
+fn sub_table<'a>(t: &'a mut toml::Table, key: &str) -> &'a mut toml::Table {
+    t.entry(key)
+        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        .as_table_mut()
+        .expect("sub-tables are created as tables")
+}
+
+/// What `pgpe train` was given to build its experiment from.
+pub struct TrainFlags<'a> {
+    /// `--env`: the environment kind.
+    pub env: &'a str,
+    /// `--strategy`: the strategy kind (also the arm's label).
+    pub strategy: &'a str,
+    /// `--episodes`.
+    pub episodes: u64,
+    /// `--seed`.
+    pub seed: u64,
+    /// Every `--set KEY=VALUE`, in order.
+    pub sets: &'a [String],
+}
+
+/// The one-arm, one-run experiment that `pgpe train` runs: the flags as the TOML table an
+/// experiment file would hold (`--set` keys as its fields; without `policy.kind` the
+/// environment's own controller), read into the same [`Experiment`] and validated.
+pub fn experiment_from_flags(args: &TrainFlags<'_>) -> Result<Experiment> {
+    let mut root = toml::Table::new();
+    root.insert("name".into(), "train".into());
+    root.insert("runs".into(), 1.into());
+    root.insert("seed".into(), toml::Value::Integer(args.seed.try_into()?));
+    root.insert(
+        "episodes".into(),
+        toml::Value::Integer(args.episodes.try_into()?),
+    );
+    sub_table(&mut root, "env").insert("kind".into(), args.env.to_string().into());
+    let mut strategy = toml::Table::new();
+    strategy.insert("kind".into(), args.strategy.to_string().into());
+    for set in args.sets {
+        let (key, value) = set
+            .split_once('=')
+            .ok_or_else(|| anyhow!("--set {set:?}: expected KEY=VALUE"))?;
+        let (key, value) = (key.trim(), parse_value(value.trim()));
+        if let Some(field) = key.strip_prefix("env.") {
+            sub_table(&mut root, "env").insert(field.into(), value);
+        } else if let Some(field) = key.strip_prefix("policy.") {
+            sub_table(&mut root, "policy").insert(field.into(), value);
+        } else if TOP_LEVEL.contains(&key) {
+            root.insert(key.into(), value);
+        } else {
+            let field = key.strip_prefix("strategy.").unwrap_or(key);
+            if field.is_empty() {
+                bail!("--set {set:?}: empty key");
+            }
+            strategy.insert(field.into(), value);
+        }
+    }
+    // Without `policy.kind` the environment's own controller (`EnvConfig::default_policy`)
+    // fills in what `policy.*` did not set.
+    if !sub_table(&mut root, "policy").contains_key("kind") {
+        let env: EnvConfig = toml::Value::Table(sub_table(&mut root, "env").clone())
+            .try_into()
+            .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
+            .context("--env/--set env.*")?;
+        let policy = sub_table(&mut root, "policy");
+        for (key, value) in toml::Table::try_from(env.default_policy())? {
+            policy.entry(key).or_insert(value);
+        }
+    }
+    let mut arm = toml::Table::new();
+    arm.insert("label".into(), args.strategy.to_string().into());
+    arm.insert("strategy".into(), strategy.into());
+    root.insert("arms".into(), toml::Value::Array(vec![arm.into()]));
+    let cfg: Experiment = root
+        .try_into()
+        .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
+        .context("--env/--strategy/--set")?;
+    cfg.validate().context("--env/--strategy/--set")?;
+    Ok(cfg)
 }
 
 #[cfg(test)]

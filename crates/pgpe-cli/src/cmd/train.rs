@@ -7,16 +7,15 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result};
 use clap::Args;
 use pgpe::eval::RayonEvaluator;
 use pgpe::experiment::{RunResult, run_one};
 use pgpe::observe::JsonLog;
 use pgpe::output::SavedController;
-use pgpe_envs::EnvConfig;
 use serde_json::json;
 
-use crate::config::Experiment;
+use crate::config::{TrainFlags, experiment_from_flags};
 
 /// Arguments of `pgpe train`.
 #[derive(Args, Debug)]
@@ -60,81 +59,16 @@ pub struct TrainArgs {
     log: Option<PathBuf>,
 }
 
-const TOP_LEVEL: [&str; 4] = ["init", "window", "record_every", "name"];
-
-fn parse_value(text: &str) -> toml::Value {
-    toml::from_str::<toml::Table>(&format!("v = {text}"))
-        .ok()
-        .and_then(|mut t| t.remove("v"))
-        .unwrap_or_else(|| toml::Value::String(text.to_string()))
-}
-
-fn sub_table<'a>(t: &'a mut toml::Table, key: &str) -> &'a mut toml::Table {
-    t.entry(key)
-        .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-        .as_table_mut()
-        .expect("sub-tables are created as tables")
-}
-
-/// Builds the one-arm experiment that `pgpe train` runs.
-fn experiment(args: &TrainArgs) -> Result<Experiment> {
-    let mut root = toml::Table::new();
-    root.insert("name".into(), "train".into());
-    root.insert("runs".into(), 1.into());
-    root.insert("seed".into(), toml::Value::Integer(args.seed.try_into()?));
-    root.insert(
-        "episodes".into(),
-        toml::Value::Integer(args.episodes.try_into()?),
-    );
-    sub_table(&mut root, "env").insert("kind".into(), args.env.clone().into());
-    let mut strategy = toml::Table::new();
-    strategy.insert("kind".into(), args.strategy.clone().into());
-    for set in &args.sets {
-        let (key, value) = set
-            .split_once('=')
-            .ok_or_else(|| anyhow!("--set {set:?}: expected KEY=VALUE"))?;
-        let (key, value) = (key.trim(), parse_value(value.trim()));
-        if let Some(field) = key.strip_prefix("env.") {
-            sub_table(&mut root, "env").insert(field.into(), value);
-        } else if let Some(field) = key.strip_prefix("policy.") {
-            sub_table(&mut root, "policy").insert(field.into(), value);
-        } else if TOP_LEVEL.contains(&key) {
-            root.insert(key.into(), value);
-        } else {
-            let field = key.strip_prefix("strategy.").unwrap_or(key);
-            if field.is_empty() {
-                bail!("--set {set:?}: empty key");
-            }
-            strategy.insert(field.into(), value);
-        }
-    }
-    // Without `policy.kind` the environment's own controller (`EnvConfig::default_policy`)
-    // fills in what `policy.*` did not set.
-    if !sub_table(&mut root, "policy").contains_key("kind") {
-        let env: EnvConfig = toml::Value::Table(sub_table(&mut root, "env").clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
-            .context("--env/--set env.*")?;
-        let policy = sub_table(&mut root, "policy");
-        for (key, value) in toml::Table::try_from(env.default_policy())? {
-            policy.entry(key).or_insert(value);
-        }
-    }
-    let mut arm = toml::Table::new();
-    arm.insert("label".into(), args.strategy.clone().into());
-    arm.insert("strategy".into(), strategy.into());
-    root.insert("arms".into(), toml::Value::Array(vec![arm.into()]));
-    let cfg: Experiment = root
-        .try_into()
-        .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
-        .context("--env/--strategy/--set")?;
-    cfg.validate().context("--env/--strategy/--set")?;
-    Ok(cfg)
-}
-
 /// Trains and prints the result.
 pub fn run(args: TrainArgs) -> Result<()> {
-    let cfg = experiment(&args)?;
+    let flags = TrainFlags {
+        env: &args.env,
+        strategy: &args.strategy,
+        episodes: args.episodes,
+        seed: args.seed,
+        sets: &args.sets,
+    };
+    let cfg = experiment_from_flags(&flags)?;
     let mut evaluator = RayonEvaluator::new(Arc::new(cfg.env.clone()), cfg.policy.clone())?;
     let bar = super::Bar::episodes(cfg.episodes, args.quiet || args.json);
     let log = match &args.log {
