@@ -312,3 +312,63 @@ impl Evaluator for SequentialEvaluator {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::{BoxSpace, Transition};
+
+    /// An environment that never ends its episodes and counts what it is shown.
+    struct Endless {
+        space: BoxSpace,
+        steps: u32,
+    }
+
+    impl Env for Endless {
+        fn observation_space(&self) -> &BoxSpace {
+            &self.space
+        }
+        fn action_space(&self) -> &BoxSpace {
+            &self.space
+        }
+        fn reset(&mut self, _seed: Option<u64>, obs: &mut [f64]) {
+            self.steps = 0;
+            obs[0] = 1.0;
+        }
+        fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
+            self.steps += 1;
+            obs[0] = 1.0;
+            Transition {
+                reward: action[0],
+                terminated: false,
+                truncated: false,
+            }
+        }
+        fn max_steps(&self) -> u32 {
+            7
+        }
+    }
+
+    #[test]
+    fn rollout_stops_at_max_steps_and_shows_every_state() {
+        let mut env = Endless {
+            space: BoxSpace::unbounded(1),
+            steps: 0,
+        };
+        let mut policy = PolicySpec::default().build(1, 1);
+        let mut scratch = Scratch::for_env(&env);
+        let mut seen = Vec::new();
+        let episode = rollout(
+            &mut env,
+            policy.as_mut(),
+            &[0.5],
+            3,
+            None,
+            &mut scratch,
+            |e| seen.push(e.steps),
+        );
+        assert_eq!(episode, Episode { ret: 3.5, steps: 7 });
+        // after the reset and after each of the 7 steps
+        assert_eq!(seen, (0..=7).collect::<Vec<u32>>());
+    }
+}
