@@ -43,7 +43,7 @@ use pgpe::experiment::{
 use pgpe::observe::{JsonLog, Observer, StageDone};
 use pgpe::output::{
     CURVES_CSV, CURVES_PNG, CURVES_SVG, SavedController, log_path, plot_curves, save_best_runs,
-    write_curves_csv, write_experiment,
+    write_atomic, write_curves_csv, write_experiment,
 };
 use pgpe::policy::PolicySpec;
 use pgpe::train::EpisodeSeeds;
@@ -475,15 +475,15 @@ pub struct SuccessPhase {
 
 /// Writes `success.md`, `success.json` and the curves of all finished phases end to end
 /// ([`CurriculumResult::combined_curves`]: `curves.csv`, `curves.svg`, `curves.png`) into
-/// `dir`, creating it if needed. Errors: [`Error::Io`] or [`Error::Plot`] naming the file.
+/// `dir`, creating it if needed, each file atomically ([`write_atomic`]). Errors:
+/// [`Error::Io`] or [`Error::Plot`] naming the file.
 pub fn write_curriculum(dir: &Path, result: &CurriculumResult) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    let md = dir.join(SUCCESS_MD);
-    std::fs::write(&md, result.success_markdown()).map_err(|e| Error::io(&md, e))?;
+    write_atomic(&dir.join(SUCCESS_MD), result.success_markdown())?;
     let json = dir.join(SUCCESS_JSON);
     let text = serde_json::to_string_pretty(&result.success_summary())
         .map_err(|e| Error::io(&json, std::io::Error::other(e)))?;
-    std::fs::write(&json, text + "\n").map_err(|e| Error::io(&json, e))?;
+    write_atomic(&json, text + "\n")?;
     let curves = result.combined_curves();
     write_curves_csv(&dir.join(CURVES_CSV), &curves)?;
     let phases: Vec<String> = result.phases.iter().map(|p| p.phase.to_string()).collect();

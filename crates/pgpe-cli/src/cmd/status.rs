@@ -4,7 +4,9 @@
 //! (with its pace and the time left at that pace), compares the first arm with each
 //! other run by run over the runs both saved (Wilcoxon signed-rank), and draws the curves
 //! of the saved runs to `DIR/partial/` (curves.csv, curves.svg, curves.png; legends give
-//! each arm's number of runs). Reads only; takes no lock.
+//! each arm's number of runs). A folder whose runs are all saved is "finished" only when
+//! its outputs are complete; otherwise it says which file is missing or changed and what
+//! to run. Reads only; takes no lock.
 
 use std::path::Path;
 use std::time::Duration;
@@ -40,11 +42,15 @@ fn with_hint(dir: &Path, e: pgpe::Error) -> anyhow::Error {
 /// the first arm against each other run by run.
 fn print_status(dir: &Path, st: &Status<EnvConfig>) {
     let (saved, total) = (st.saved, st.total);
-    let state = match st.state {
+    let state = match &st.state {
         State::Running { .. } => "running".to_string(),
         State::Finished => "finished".to_string(),
         State::Stopped => format!(
             "stopped; finish with `pgpe run FILE --out {} --resume`",
+            dir.display()
+        ),
+        State::Incomplete(gap) => format!(
+            "outputs incomplete ({gap}); write them with `pgpe run FILE --out {} --resume`",
             dir.display()
         ),
     };

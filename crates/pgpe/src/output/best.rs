@@ -1,7 +1,7 @@
 //! Each arm's best run, kept as a [`SavedController`] in `best_<arm>.json` beside the
 //! experiment's other files (`<arm>` is the [`slug`] of the arm's label).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
@@ -42,7 +42,8 @@ pub fn best_file_name(label: &str) -> String {
 
 /// Writes [`best_file_name`] per arm into `dir`: the final centre of the arm's
 /// [`best_run`] as a [`SavedController`] ([`SavedController::of_run`]); `episodes` gives
-/// the episodes a run played. Arms without a finite final mean get no file.
+/// the episodes a run played. Arms without a finite final mean get no file. Returns the
+/// files written, in arm order.
 ///
 /// Errors: [`crate::Error::Io`] naming the file that could not be written.
 pub fn save_best_runs<E: Serialize + Clone>(
@@ -50,13 +51,16 @@ pub fn save_best_runs<E: Serialize + Clone>(
     cfg: &ExperimentConfig<E>,
     result: &ExperimentResult,
     episodes: &dyn Fn(&RunResult) -> u64,
-) -> Result<()> {
+) -> Result<Vec<PathBuf>> {
+    let mut written = Vec::new();
     for (arm, label) in result.labels.iter().enumerate() {
         if let Some(r) = best_run(result.runs.iter().filter(|r| r.arm == arm)) {
-            SavedController::of_run(cfg, r, episodes(r)).save(&dir.join(best_file_name(label)))?;
+            let path = dir.join(best_file_name(label));
+            SavedController::of_run(cfg, r, episodes(r)).save(&path)?;
+            written.push(path);
         }
     }
-    Ok(())
+    Ok(written)
 }
 
 #[cfg(test)]

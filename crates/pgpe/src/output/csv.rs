@@ -9,7 +9,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::write_file;
+use super::write_atomic;
 use crate::experiment::{Curve, ExperimentResult, RunResult};
 use crate::history::RunHistory;
 use crate::{Error, Result};
@@ -81,13 +81,13 @@ pub(crate) fn runs_text(labels: &[String], runs: &[RunResult]) -> String {
 /// Writes `curves.csv` (header `arm,episode,mean,std,runs`, one row per arm × grid
 /// point) to `path`. An arm whose curve has no points has no rows.
 pub fn write_curves_csv(path: &Path, curves: &[Curve]) -> Result<()> {
-    write_file(path, &curves_text(curves))
+    write_atomic(path, curves_text(curves))
 }
 
 /// Writes `runs.csv` (header `arm,run,seed,episode,value`, one row per arm × run × grid
 /// point, ordered by arm, run, episode) to `path`; `labels[arm]` names each run's arm.
 pub fn write_runs_csv(path: &Path, labels: &[String], runs: &[RunResult]) -> Result<()> {
-    write_file(path, &runs_text(labels, runs))
+    write_atomic(path, runs_text(labels, runs))
 }
 
 /// Reads a `curves.csv` back: one [`Curve`] per arm, in order of first appearance, with

@@ -3,7 +3,9 @@
 //! [`run_in_folder`] plays an experiment and writes its folder: each run into `runs/` as
 //! it finishes ([`RunStore`], an observer), the per-generation log if the experiment asks
 //! for one (`log`, a [`JsonLog`]), and at the end `curves.csv`, `runs.csv`,
-//! `summary.json`, the plots and each arm's best controller (`best_<arm>.json`). With
+//! `summary.json`, the plots and each arm's best controller (`best_<arm>.json`), each
+//! file atomically, `summary.json` last, then `runs/complete.json` (the mark that the
+//! outputs are complete, [`super::COMPLETE_JSON`]). With
 //! [`Start::Resume`] it keeps the runs saved in `runs/` and plays only the missing ones:
 //! the outputs equal those of one uninterrupted run. A failed run does not stop the
 //! others; the folder then holds the partial outputs with the error in `summary.json`.
@@ -12,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{RunStore, save_best_runs, write_experiment};
+use super::{RunStore, complete, save_best_runs, write_experiment};
 use crate::env::MakeEnv;
 use crate::experiment::{ExperimentConfig, ExperimentResult, resume_experiment};
 use crate::observe::{JsonLog, Observer, RunDone};
@@ -45,8 +47,8 @@ pub fn log_path<E>(out: &Path, cfg: &ExperimentConfig<E>) -> Option<PathBuf> {
 }
 
 /// Plays `cfg` into the folder `out` (created if needed) on the current rayon pool: runs
-/// into `runs/` as they finish, the `log` if asked for, then the outputs and the best
-/// controllers; `observer` sees every generation and run as well. The
+/// into `runs/` as they finish, the `log` if asked for, then the best controllers, the
+/// outputs and the mark that they are complete; `observer` sees every generation and run as well. The
 /// experiment's `log` is not part of what a resume compares: it may be set or dropped.
 ///
 /// Errors: the config's, the folder's or a file's ([`Error::Io`] naming it, `--resume`
@@ -85,8 +87,13 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
     let logged = log.map(JsonLog::finish).transpose();
     match outcome {
         Ok(result) => {
-            write_experiment(out, cfg, &result, None)?;
-            save_best_runs(out, cfg, &result, &|r| r.history.episodes)?;
+            // the best controllers, the outputs with summary.json last, then the mark
+            // that they are complete
+            let mut written = save_best_runs(out, cfg, &result, &|r| r.history.episodes)?;
+            written.extend(write_experiment(out, cfg, &result, None)?);
+            let runs: Vec<(usize, usize)> =
+                result.runs.iter().map(|r| (r.arm, r.history.run)).collect();
+            complete::write(out, &runs, &written)?;
             logged?;
             Ok(FolderRun {
                 result,

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::write_file;
+use super::write_atomic;
 use crate::experiment::{ExperimentConfig, ExperimentResult, Paired};
 use crate::rng::{Stream, derive_seed};
 use crate::{Error, Result};
@@ -108,7 +108,7 @@ pub fn write_summary_json<E: Serialize>(
     let summary = Summary::new(cfg, result, failure);
     let mut text = serde_json::to_string_pretty(&summary).map_err(|e| Error::io(path, e.into()))?;
     text.push('\n');
-    write_file(path, &text)
+    write_atomic(path, text)
 }
 
 #[cfg(test)]

@@ -26,7 +26,9 @@
 //! while another process writes it, and [`write_partial`] draws the saved runs to
 //! `partial/` (`pgpe status DIR`).
 
+mod atomic;
 mod best;
+mod complete;
 mod csv;
 mod folder;
 mod json;
@@ -36,14 +38,16 @@ mod saved;
 mod status;
 mod store;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
 
+pub use atomic::{temp_path, write_atomic, write_atomic_with};
 pub use best::{best_file_name, best_run, save_best_runs, slug};
+pub use complete::{COMPLETE_JSON, Gap};
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use folder::{FolderRun, Start, log_path, run_in_folder};
 pub use json::{Summary, SummaryArm, write_summary_json};
@@ -67,10 +71,11 @@ pub const CURVES_SVG: &str = "curves.svg";
 pub const CURVES_PNG: &str = "curves.png";
 
 /// Writes the output files of an experiment into `dir`, creating it (and its parents)
-/// if needed: `curves.csv`, `runs.csv`, `summary.json` and, with feature `plot`,
-/// `curves.svg` and `curves.png` (titled with `cfg.name`). `failure` is the error that
-/// stopped the experiment, if any (`result` then holds the finished runs); it is
-/// recorded in `summary.json`.
+/// if needed: `curves.csv`, `runs.csv`, with feature `plot` `curves.svg` and
+/// `curves.png` (titled with `cfg.name`), and last `summary.json`, each atomically
+/// ([`write_atomic`]). `failure` is the error that stopped the experiment, if any
+/// (`result` then holds the finished runs); it is recorded in `summary.json`. Returns
+/// the files written, in that order.
 ///
 /// Errors: [`Error::Io`] naming the folder or file that could not be created or written,
 /// [`Error::Plot`] naming the figure that could not be drawn.
@@ -79,24 +84,26 @@ pub fn write_experiment<E: Serialize>(
     cfg: &ExperimentConfig<E>,
     result: &ExperimentResult,
     failure: Option<&Error>,
-) -> Result<()> {
+) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_curves_csv(&dir.join(CURVES_CSV), &result.curves)?;
-    write_runs_csv(&dir.join(RUNS_CSV), &result.labels, &result.runs)?;
-    write_summary_json(&dir.join(SUMMARY_JSON), cfg, result, failure)?;
+    let mut written = Vec::new();
+    let path = dir.join(CURVES_CSV);
+    write_curves_csv(&path, &result.curves)?;
+    written.push(path);
+    let path = dir.join(RUNS_CSV);
+    write_runs_csv(&path, &result.labels, &result.runs)?;
+    written.push(path);
     #[cfg(feature = "plot")]
-    plot_curves(
-        &result.curves,
-        &cfg.name,
-        &dir.join(CURVES_SVG),
-        &dir.join(CURVES_PNG),
-    )?;
-    Ok(())
-}
-
-/// Writes `text` to `path`, mapping failures to [`Error::Io`] naming the file.
-fn write_file(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+    {
+        let (svg, png) = (dir.join(CURVES_SVG), dir.join(CURVES_PNG));
+        plot_curves(&result.curves, &cfg.name, &svg, &png)?;
+        written.extend([svg, png]);
+    }
+    // last: a summary.json beside the other outputs says they are all written
+    let path = dir.join(SUMMARY_JSON);
+    write_summary_json(&path, cfg, result, failure)?;
+    written.push(path);
+    Ok(written)
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::register_font;
 
+use super::{write_atomic, write_atomic_with};
 use crate::experiment::Curve;
 use crate::{Error, Result};
 
@@ -70,8 +71,8 @@ pub fn plot_curves(curves: &[Curve], title: &str, svg: &Path, png: &Path) -> Res
 /// lower right, `title` above, x axis [`X_LABEL`] and y axis `y_label`.
 ///
 /// Non-finite points are left out (the line breaks there); a curve with a single point
-/// is drawn as a dot; flat or empty data get a unit-wide y range. Errors are
-/// [`Error::Plot`] naming the figure.
+/// is drawn as a dot; flat or empty data get a unit-wide y range. Each file is written
+/// atomically ([`write_atomic`]). Errors are [`Error::Plot`] naming the figure.
 pub fn plot_curves_with(
     curves: &[Curve],
     title: &str,
@@ -83,12 +84,25 @@ pub fn plot_curves_with(
         path: path.to_path_buf(),
         message,
     };
+    // a failed write of a figure is a failed figure
+    let as_plot = |path: &Path, e: Error| match e {
+        Error::Io { source, .. } => fail(path, source.to_string()),
+        e => e,
+    };
     ensure_font().map_err(|m| fail(svg, m))?;
-    let root = SVGBackend::new(svg, SIZE).into_drawing_area();
-    draw(&root, curves, title, y_label).map_err(|m| fail(svg, m))?;
-    let root = BitMapBackend::new(png, SIZE).into_drawing_area();
-    draw(&root, curves, title, y_label).map_err(|m| fail(png, m))?;
-    Ok(())
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
+        draw(&root, curves, title, y_label).map_err(|m| fail(svg, m))?;
+    }
+    write_atomic(svg, text).map_err(|e| as_plot(svg, e))?;
+    // plotters writes the PNG itself and picks the format by the extension, which the
+    // temporary name keeps
+    write_atomic_with(png, |tmp| {
+        let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
+        draw(&root, curves, title, y_label).map_err(|m| fail(png, m))
+    })
+    .map_err(|e| as_plot(png, e))
 }
 
 /// Maximal runs of consecutive indices `i < n` with `keep(i)`.
@@ -397,5 +411,30 @@ mod tests {
             Error::Plot { path, .. } => assert_eq!(path, png),
             other => panic!("expected Error::Plot, got {other:?}"),
         }
+        // no temporary figure is left behind
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["c.svg"]);
+    }
+
+    #[test]
+    fn figures_replace_older_ones_whole() {
+        let dir = tempfile::tempdir().unwrap();
+        let (svg, png) = (dir.path().join("c.svg"), dir.path().join("c.png"));
+        let curves = [curve("a", vec![1.0, 2.0], vec![0.1, 0.1])];
+        plot_curves(&curves, "t", &svg, &png).unwrap();
+        let first = (std::fs::read(&svg).unwrap(), std::fs::read(&png).unwrap());
+        assert!(first.0.ends_with(b"</svg>\n") || first.0.ends_with(b"</svg>"));
+        assert_eq!(&first.1[1..4], b"PNG");
+        std::fs::write(&svg, "x".repeat(1_000_000)).unwrap();
+        std::fs::write(&png, "x").unwrap();
+        plot_curves(&curves, "t", &svg, &png).unwrap();
+        assert_eq!(
+            (std::fs::read(&svg).unwrap(), std::fs::read(&png).unwrap()),
+            first
+        );
     }
 }

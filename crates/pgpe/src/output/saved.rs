@@ -95,12 +95,13 @@ impl<E: Serialize> SavedController<E> {
         Ok(serde_json::to_string_pretty(self)? + "\n")
     }
 
-    /// Writes the controller to `path` (pretty JSON; floats read back bit for bit).
+    /// Writes the controller to `path` (pretty JSON; floats read back bit for bit),
+    /// atomically ([`super::write_atomic`]).
     ///
     /// Errors: [`Error::Io`] naming the file.
     pub fn save(&self, path: &Path) -> Result<()> {
         let text = self.to_json().map_err(|e| Error::io(path, e.into()))?;
-        std::fs::write(path, text).map_err(|e| Error::io(path, e))
+        super::write_atomic(path, text)
     }
 }
 

@@ -1,6 +1,9 @@
 //! How far the experiment in an output folder has got, also while another process is
 //! still writing it: [`status`] reads `DIR/runs/` (the [`RunStore`]) without taking its
-//! lock, and [`write_partial`] draws the saved runs to `DIR/partial/`.
+//! lock, and [`write_partial`] draws the saved runs to `DIR/partial/`. An experiment is
+//! [`State::Finished`] only when its outputs are complete: `runs/complete.json`
+//! ([`super::COMPLETE_JSON`]) was written for the runs in `runs/` and every output file it
+//! lists has the bytes it had; otherwise it is [`State::Incomplete`], naming the [`Gap`].
 //!
 //! | file in `DIR/partial/` | contents |
 //! |---|---|
@@ -18,7 +21,8 @@ use serde::Serialize;
 use serde::de::DeserializeOwned;
 
 use super::{
-    CURVES_CSV, EXPERIMENT_JSON, RUNS_DIR, RunStore, Writer, run_file_name, write_curves_csv,
+    CURVES_CSV, EXPERIMENT_JSON, Gap, RUNS_DIR, RunStore, Writer, complete, run_file_name,
+    write_curves_csv,
 };
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
@@ -51,7 +55,7 @@ pub struct Status<E> {
 }
 
 /// Whether an experiment is being written, complete, or stopped before its end.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum State {
     /// A process holds the store's lock (it may have saved every run and be finishing).
     Running {
@@ -60,8 +64,12 @@ pub enum State {
         /// Since when it writes, when the lock file says.
         stint: Option<Stint>,
     },
-    /// No process writes the folder and every run is saved.
+    /// No process writes the folder, every run is saved and the outputs are complete
+    /// (`runs/complete.json` matches the runs and the output files).
     Finished,
+    /// No process writes the folder and every run is saved, but the outputs are not
+    /// complete (`--resume` writes them again without playing a run).
+    Incomplete(Gap),
     /// No process writes the folder and some runs are missing (`--resume` finishes it).
     Stopped,
 }
@@ -85,8 +93,10 @@ pub fn status<E: Serialize + DeserializeOwned>(dir: &Path) -> Result<Status<E>> 
 /// The state of the experiment in the output folder `dir`, with the durations ("ago",
 /// "elapsed") taken at `now`: reads `dir/runs/experiment.json` as an
 /// [`ExperimentConfig<E>`], the runs stored beside it ([`RunStore::peek`]), their files'
-/// modification times and the writer holding the lock ([`RunStore::writer`]). Reads
-/// only; takes no lock.
+/// modification times, the writer holding the lock ([`RunStore::writer`]) and, when no
+/// process writes the folder and every run is saved, whether the outputs are complete
+/// (`runs/complete.json` against the run files and the outputs it lists). Reads only;
+/// takes no lock.
 ///
 /// Errors: [`Error::Io`] naming `dir/runs/experiment.json` when it cannot be read (a
 /// folder without a run store), [`Error::Parse`] naming it when it does not hold an
@@ -108,6 +118,7 @@ pub fn status_at<E: Serialize + DeserializeOwned>(
         .filter_map(|r| modified(&runs_dir, r.arm, r.history.run))
         .collect();
     let (saved, total) = (runs.len(), config.runs * config.arms.len());
+    let pairs: Vec<(usize, usize)> = runs.iter().map(|r| (r.arm, r.history.run)).collect();
     let result = ExperimentResult::from_runs(config.labels(), runs);
     let ago = |t: SystemTime| now.duration_since(t).unwrap_or_default();
     let state = match RunStore::writer(dir) {
@@ -118,7 +129,10 @@ pub fn status_at<E: Serialize + DeserializeOwned>(
                 saved: saved_at.iter().filter(|&&t| t >= since).count(),
             }),
         },
-        None if saved == total => State::Finished,
+        None if saved == total => match complete::check(dir, &pairs) {
+            None => State::Finished,
+            Some(gap) => State::Incomplete(gap),
+        },
         None => State::Stopped,
     };
     let pace = pace(&saved_at);
@@ -136,7 +150,7 @@ pub fn status_at<E: Serialize + DeserializeOwned>(
 
 /// Draws the saved runs of `status` (of the output folder `dir`) to `dir/partial/`,
 /// creating it, and returns that folder: `curves.csv` and, with feature `plot`,
-/// `curves.svg` and `curves.png` (see the module docs).
+/// `curves.svg` and `curves.png` (see the module docs), each written atomically.
 ///
 /// Errors: [`Error::Io`] naming the folder or file that could not be created or written,
 /// [`Error::Plot`] naming the figure that could not be drawn.
@@ -267,12 +281,68 @@ mod tests {
         store.save(&result.runs[3]).unwrap();
         drop(store);
         let st = status_at::<String>(tmp.path(), SystemTime::now()).unwrap();
-        assert_eq!((st.saved, st.total, st.state), (4, 4, State::Finished));
+        // every run saved, but no outputs yet
+        assert_eq!(
+            (st.saved, st.total, st.state),
+            (4, 4, State::Incomplete(Gap::Unmarked))
+        );
         assert_eq!(st.left, Some(Duration::ZERO));
         assert_eq!(
             st.result,
-            ExperimentResult::from_runs(cfg.labels(), result.runs)
+            ExperimentResult::from_runs(cfg.labels(), result.runs.clone())
         );
+        mark_complete(tmp.path(), &cfg, &result);
+        assert_eq!(state(tmp.path()), State::Finished);
+    }
+
+    /// Writes the outputs of `result` into `out` and marks them complete, as
+    /// `run_in_folder` does.
+    fn mark_complete(out: &Path, cfg: &ExperimentConfig<String>, result: &ExperimentResult) {
+        let written = crate::output::write_experiment(out, cfg, result, None).unwrap();
+        let runs: Vec<(usize, usize)> =
+            result.runs.iter().map(|r| (r.arm, r.history.run)).collect();
+        complete::write(out, &runs, &written).unwrap();
+    }
+
+    /// The state of the experiment in `out` now.
+    fn state(out: &Path) -> State {
+        status::<String>(out).unwrap().state
+    }
+
+    #[test]
+    fn finished_only_while_the_outputs_match_the_runs() {
+        let (cfg, result) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path();
+        let store = RunStore::create(out, &cfg).unwrap();
+        for r in &result.runs {
+            store.save(r).unwrap();
+        }
+        drop(store);
+        mark_complete(out, &cfg, &result);
+        assert_eq!(state(out), State::Finished);
+        let incomplete = |gap: Gap| State::Incomplete(gap);
+        // a runs.csv cut to 0 bytes by a kill (of an older writer) or by hand
+        let runs_csv = std::fs::read(out.join(super::super::RUNS_CSV)).unwrap();
+        std::fs::write(out.join(super::super::RUNS_CSV), "").unwrap();
+        assert_eq!(state(out), incomplete(Gap::Changed("runs.csv".into())));
+        std::fs::write(out.join(super::super::RUNS_CSV), &runs_csv).unwrap();
+        assert_eq!(state(out), State::Finished);
+        // summary.json missing
+        std::fs::remove_file(out.join(super::super::SUMMARY_JSON)).unwrap();
+        assert_eq!(state(out), incomplete(Gap::Missing("summary.json".into())));
+        mark_complete(out, &cfg, &result);
+        assert_eq!(state(out), State::Finished);
+        // a writer that opens the store removes the mark until it has written the outputs
+        let (store, _) = RunStore::open(out, &cfg).unwrap();
+        drop(store);
+        assert_eq!(state(out), incomplete(Gap::Unmarked));
+        mark_complete(out, &cfg, &result);
+        // a run file replaced after the outputs were written (another seed's run)
+        let path = out.join(RUNS_DIR).join(run_file_name(1, 0));
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::write(&path, text.replacen("\"values\": [", "\"values\": [ ", 1)).unwrap();
+        assert_eq!(state(out), incomplete(Gap::Stale));
     }
 
     #[test]

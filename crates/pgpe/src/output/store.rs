@@ -6,15 +6,17 @@
 //! |---|---|
 //! | `experiment.json` | the resolved config the runs belong to (as `summary.json`'s `config`) |
 //! | `a{arm}-r{run}.json` | one finished run: `{"label", "arm", "run", "history"}`, `history` a [`RunHistory`] |
+//! | `complete.json` | written after the experiment's outputs: they are complete for these run files ([`COMPLETE_JSON`]) |
 //! | `.lock` | `PID START` (the writer's process id, its start in Unix seconds); locked (advisory, released when the process ends) while a [`RunStore`] writes |
 //!
 //! `arm` is the arm's index in the config (`label` its label), `run` the run index, both
 //! from 0. Only one process at a time can write a store: a second `create` or `open` of
 //! a locked folder fails after [`LOCK_PATIENCE`], naming `.lock` ([`RunStore::peek`]
 //! reads without the lock, to watch a running experiment; [`RunStore::writer`] holds a
-//! shared lock for an instant, which the patience outlasts). Every file is written to a
-//! hidden temporary file beside it (`.NAME.tmp`), flushed and renamed into place, so a
-//! kill mid-write leaves the old file or none, never half of one. Histories read back bit
+//! shared lock for an instant, which the patience outlasts). Every file is written
+//! atomically ([`super::write_atomic`]), so a kill mid-write leaves the old file or none,
+//! never half of one; [`RunStore::open`] removes temporary files a killed writer left and
+//! the completion marker. Histories read back bit
 //! for bit (serde_json with `float_roundtrip`; non-finite values as `"NaN"`, `"inf"`,
 //! `"-inf"`).
 
@@ -28,6 +30,8 @@ use serde::de::{Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use super::atomic::temp_target;
+use super::{COMPLETE_JSON, write_atomic};
 use crate::experiment::{ExperimentConfig, RunResult};
 use crate::history::RunHistory;
 use crate::{Error, Result};
@@ -126,19 +130,10 @@ impl RunStore {
         let dir = out.join(RUNS_DIR);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
         let lock = lock(&dir)?;
-        for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
-            let path = entry.map_err(|e| Error::io(&dir, e))?.path();
-            let ours = path
-                .file_name()
-                .and_then(|n| n.to_str())
-                .is_some_and(is_store_file);
-            if ours && path.is_file() {
-                std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-            }
-        }
+        remove_files(&dir, is_store_file)?;
         let path = dir.join(EXPERIMENT_JSON);
         let text = serde_json::to_string_pretty(cfg).map_err(|e| Error::io(&path, e.into()))?;
-        write_atomic(&path, &(text + "\n"))?;
+        write_atomic(&path, text + "\n")?;
         Ok(RunStore {
             dir,
             labels: cfg.labels(),
@@ -166,6 +161,8 @@ impl RunStore {
         }
         let lock = lock(&dir)?;
         let runs = Self::peek(out, cfg)?;
+        // the outputs are written again: until then they are not complete
+        remove_files(&dir, is_leftover)?;
         let store = RunStore {
             dir,
             labels: cfg.labels(),
@@ -285,7 +282,7 @@ impl RunStore {
             history: r.history.clone(),
         };
         let text = serde_json::to_string_pretty(&file).map_err(|e| Error::io(&path, e.into()))?;
-        write_atomic(&path, &(text + "\n"))
+        write_atomic(&path, text + "\n")
     }
 }
 
@@ -299,15 +296,15 @@ fn run_path(dir: &Path, arm: usize, run: usize) -> PathBuf {
     dir.join(run_file_name(arm, run))
 }
 
-/// Whether `name` is a file the store writes: `experiment.json`, `a{arm}-r{run}.json`, or
-/// the temporary `.NAME.tmp` of one of them.
+/// Whether `name` is a file the store writes: `experiment.json`, `a{arm}-r{run}.json`,
+/// [`COMPLETE_JSON`], or the temporary file of one of them ([`super::temp_path`]; also the
+/// older `.NAME.tmp`).
 fn is_store_file(name: &str) -> bool {
-    let name = name
-        .strip_prefix('.')
-        .and_then(|n| n.strip_suffix(".tmp"))
-        .unwrap_or(name);
+    let target = temp_target(name);
+    let name = target.as_deref().unwrap_or(name);
     let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
     name == EXPERIMENT_JSON
+        || name == COMPLETE_JSON
         || name
             .strip_prefix('a')
             .and_then(|n| n.strip_suffix(".json"))
@@ -315,24 +312,25 @@ fn is_store_file(name: &str) -> bool {
             .is_some_and(|(arm, run)| digits(arm) && digits(run))
 }
 
-/// Writes `text` to `.NAME.tmp` beside `path`, flushes it to disk and renames it to
-/// `path`. Errors are [`Error::Io`] naming `path`.
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp"));
-    let write = || -> std::io::Result<()> {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(text.as_bytes())?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    };
-    write().map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        Error::io(path, e)
-    })
+/// Whether `name` is a temporary file of the store or its completion marker: what a
+/// writer that keeps the stored runs removes before it starts.
+fn is_leftover(name: &str) -> bool {
+    name == COMPLETE_JSON || (temp_target(name).is_some() && is_store_file(name))
+}
+
+/// Removes the files of the store folder `dir` whose names satisfy `remove`.
+fn remove_files(dir: &Path, remove: impl Fn(&str) -> bool) -> Result<()> {
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        let hit = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .is_some_and(&remove);
+        if hit && path.is_file() {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// A JSON object's entries in file order (serde_json's `Value` sorts them).
@@ -485,7 +483,7 @@ mod tests {
         assert_eq!(v["history"]["final_center"][0], "NaN");
         // no temporary files are left behind
         let names = names(store.dir());
-        assert!(names.iter().all(|n| !n.ends_with(".tmp")), "{names:?}");
+        assert!(names.iter().all(|n| temp_target(n).is_none()), "{names:?}");
     }
 
     #[test]
@@ -503,6 +501,29 @@ mod tests {
             [".lock", "experiment.json", "notes.txt"]
         );
         assert!(RunStore::peek(tmp.path(), &cfg).unwrap().is_empty());
+    }
+
+    #[test]
+    fn open_removes_leftover_temporaries_and_the_mark_but_keeps_the_runs() {
+        let (cfg, result) = sample();
+        let tmp = tempfile::tempdir().unwrap();
+        let store = RunStore::create(tmp.path(), &cfg).unwrap();
+        store.save(&result.runs[0]).unwrap();
+        for name in [
+            ".a0-r1.tmp.json",
+            ".a1-r0.json.tmp",
+            COMPLETE_JSON,
+            "notes.txt",
+        ] {
+            std::fs::write(store.dir().join(name), "{").unwrap();
+        }
+        drop(store);
+        let (store, runs) = RunStore::open(tmp.path(), &cfg).unwrap();
+        assert_eq!(runs.len(), 1);
+        assert_eq!(
+            names(store.dir()),
+            [".lock", "a0-r0.json", "experiment.json", "notes.txt"]
+        );
     }
 
     #[test]
@@ -561,7 +582,11 @@ mod tests {
             "experiment.json",
             "a0-r0.json",
             "a12-r305.json",
+            ".a1-r2.tmp.json",
             ".a1-r2.json.tmp",
+            "complete.json",
+            ".complete.tmp.json",
+            ".experiment.tmp.json",
         ] {
             assert!(is_store_file(name), "{name}");
         }
@@ -572,9 +597,13 @@ mod tests {
             "ax-r1.json",
             "a1-r2.json.bak",
             ".tmp",
+            ".notes.tmp.txt",
+            "curves.csv",
         ] {
             assert!(!is_store_file(name), "{name}");
         }
+        assert!(is_leftover(".a1-r2.tmp.json") && is_leftover("complete.json"));
+        assert!(!is_leftover("a1-r2.json") && !is_leftover("experiment.json"));
     }
 
     #[test]
