@@ -134,3 +134,52 @@ fn status_of_a_folder_without_runs_names_the_file() {
     let o = pgpe(&["status", tmp.path().to_str().unwrap()]);
     assert_bad(&o, "runs/experiment.json");
 }
+
+#[test]
+fn status_says_finished_only_when_the_outputs_are_complete() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("d");
+    ok(&run_smoke(&dir, &[]));
+    let d = dir.to_str().unwrap();
+    let first_line = || {
+        ok(&pgpe(&["status", d]))
+            .lines()
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(first_line(), "smoke: 6 of 6 runs saved, finished");
+    let bytes = |name: &str| std::fs::read(dir.join(name)).unwrap();
+    let (runs_csv, summary) = (bytes("runs.csv"), bytes("summary.json"));
+    // a runs.csv cut to 0 bytes: incomplete, and what to run
+    std::fs::write(dir.join("runs.csv"), "").unwrap();
+    let line = first_line();
+    assert!(
+        line.contains("outputs incomplete (runs.csv changed after it was written)"),
+        "{line}"
+    );
+    assert!(line.contains(&format!("--out {d} --resume")), "{line}");
+    // a missing summary.json, and no mark (a kill before the outputs were all written)
+    std::fs::remove_file(dir.join("summary.json")).unwrap();
+    std::fs::remove_file(dir.join("runs/complete.json")).unwrap();
+    let line = first_line();
+    assert!(
+        line.contains("outputs incomplete (runs/complete.json is missing)"),
+        "{line}"
+    );
+    // --resume plays nothing and writes the outputs again, byte for byte
+    let out = ok(&pgpe(&["run", &smoke(), "--out", d, "--resume"]));
+    assert!(out.contains("6 of 6 runs were done before"), "{out}");
+    assert_eq!(
+        (bytes("runs.csv"), bytes("summary.json")),
+        (runs_csv, summary)
+    );
+    assert_eq!(first_line(), "smoke: 6 of 6 runs saved, finished");
+    // no temporary file anywhere
+    for sub in ["", "runs", "partial"] {
+        for entry in std::fs::read_dir(dir.join(sub)).unwrap() {
+            let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+            assert!(!name.contains(".tmp"), "{sub}/{name}");
+        }
+    }
+}

@@ -23,11 +23,8 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{EXPERIMENT_JSON, RUNS_DIR, run_file_name, write_atomic};
+use super::{COMPLETE_JSON, EXPERIMENT_JSON, RUNS_DIR, run_file_name, write_atomic};
 use crate::{Error, Result};
-
-/// File name of the completion mark in the store folder (`runs/complete.json`).
-pub const COMPLETE_JSON: &str = "complete.json";
 
 /// What keeps the outputs of an experiment whose runs are all saved from being complete.
 #[derive(Clone, Debug, PartialEq, Eq)]

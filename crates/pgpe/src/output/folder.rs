@@ -122,7 +122,7 @@ impl Observer for RunStore {
 mod tests {
     use super::*;
     use crate::experiment::run_experiment;
-    use crate::output::{CURVES_CSV, RUNS_CSV, SUMMARY_JSON};
+    use crate::output::{COMPLETE_JSON, CURVES_CSV, RUNS_CSV, RUNS_DIR, SUMMARY_JSON};
     use crate::policy::{ParamInit, PolicySpec};
     use crate::testing::{NanAfter, Quadratic, sys_and_no_sys};
 
@@ -173,6 +173,42 @@ mod tests {
         let no_log = ExperimentConfig { log: None, ..cfg };
         run_in_folder(dir.path(), &no_log, Start::Resume, &()).unwrap();
         assert_eq!(read(SUMMARY_JSON), summary);
+    }
+
+    #[test]
+    fn the_outputs_are_marked_complete_last_and_a_resume_marks_them_again() {
+        let mut cfg = config(Quadratic::new(vec![0.5, -1.0]));
+        cfg.log = None;
+        let dir = tempfile::tempdir().unwrap();
+        let pairs = [(0, 0), (0, 1), (1, 0), (1, 1)];
+        run_in_folder(dir.path(), &cfg, Start::Fresh, &()).unwrap();
+        assert_eq!(complete::check(dir.path(), &pairs), None);
+        let mark = dir.path().join(RUNS_DIR).join(COMPLETE_JSON);
+        let text = std::fs::read_to_string(&mark).unwrap();
+        // every output is listed, summary.json last
+        let files: Vec<&str> = text
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix("\"file\": \""))
+            .map(|l| l.trim_end_matches("\","))
+            .collect();
+        let mut expected = vec!["best_sys.json", "best_no-sys.json", CURVES_CSV, RUNS_CSV];
+        if cfg!(feature = "plot") {
+            expected.extend([super::super::CURVES_SVG, super::super::CURVES_PNG]);
+        }
+        expected.push(SUMMARY_JSON);
+        assert_eq!(files, expected);
+        // a resume of a finished folder plays nothing and writes the same mark
+        std::fs::write(dir.path().join(RUNS_CSV), "").unwrap();
+        assert!(complete::check(dir.path(), &pairs).is_some());
+        let again = run_in_folder(dir.path(), &cfg, Start::Resume, &()).unwrap();
+        assert_eq!(again.resumed, 4);
+        assert_eq!(std::fs::read_to_string(&mark).unwrap(), text);
+        assert_eq!(complete::check(dir.path(), &pairs), None);
+        // a failed experiment is not marked
+        let mut failing = config(NanAfter::new(2, 37));
+        failing.log = None;
+        run_in_folder(dir.path(), &failing, Start::Fresh, &()).unwrap_err();
+        assert!(!mark.exists());
     }
 
     #[test]

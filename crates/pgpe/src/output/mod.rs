@@ -47,7 +47,7 @@ use crate::{Error, Result};
 
 pub use atomic::{temp_path, write_atomic, write_atomic_with};
 pub use best::{best_file_name, best_run, save_best_runs, slug};
-pub use complete::{COMPLETE_JSON, Gap};
+pub use complete::Gap;
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use folder::{FolderRun, Start, log_path, run_in_folder};
 pub use json::{Summary, SummaryArm, write_summary_json};
@@ -56,7 +56,8 @@ pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_w
 pub use saved::SavedController;
 pub use status::{PACE_RUNS, PARTIAL_DIR, State, Status, Stint, status, status_at, write_partial};
 pub use store::{
-    EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer, run_file_name,
+    COMPLETE_JSON, EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer,
+    run_file_name,
 };
 
 /// File name of the aggregated curves.

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::atomic::temp_target;
-use super::{COMPLETE_JSON, write_atomic};
+use super::write_atomic;
 use crate::experiment::{ExperimentConfig, RunResult};
 use crate::history::RunHistory;
 use crate::{Error, Result};
@@ -40,6 +40,9 @@ use crate::{Error, Result};
 pub const RUNS_DIR: &str = "runs";
 /// File name of the config the stored runs belong to.
 pub const EXPERIMENT_JSON: &str = "experiment.json";
+/// File name of the mark, written after an experiment's outputs, that they are complete
+/// for the runs stored beside it (see [`super::Gap`]).
+pub const COMPLETE_JSON: &str = "complete.json";
 /// File name of the store's lock.
 pub const LOCK_FILE: &str = ".lock";
 
