@@ -12,11 +12,15 @@
 //! Floats are written with Rust's `{}` (the shortest representation that reads back bit
 //! for bit), so [`read_curves`] recovers exactly the curves that were written; `pgpe plot
 //! DIR` uses it to redraw the figures. Non-finite numbers appear as `NaN`/`inf` in CSV and
-//! as `null` in JSON. Existing files other than these five are never touched.
+//! as `null` in JSON. Existing files other than these five are never touched. Every file
+//! the library writes goes through [`write_atomic`] (a temporary file beside it, flushed,
+//! renamed over it, the folder flushed): a kill leaves the old file or the new one.
 //!
 //! [`RunStore`] keeps each finished run in `runs/` of the same folder as it finishes
 //! (`runs/experiment.json`, `runs/a{arm}-r{run}.json`), so that an interrupted
 //! experiment can be resumed, and holds `runs/.lock` while it writes there.
+//! [`run_in_folder`] writes `summary.json` as the last output and then `runs/complete.json`
+//! ([`COMPLETE_JSON`]), the mark that the outputs are complete for those runs.
 //!
 //! A trained controller is kept as a [`SavedController`] (`pgpe train --save`), and
 //! [`save_best_runs`] writes each arm's [`best_run`] as one (`best_<arm>.json`, named by
