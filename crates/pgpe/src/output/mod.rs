@@ -12,11 +12,15 @@
 //! Floats are written with Rust's `{}` (the shortest representation that reads back bit
 //! for bit), so [`read_curves`] recovers exactly the curves that were written; `pgpe plot
 //! DIR` uses it to redraw the figures. Non-finite numbers appear as `NaN`/`inf` in CSV and
-//! as `null` in JSON. Existing files other than these five are never touched.
+//! as `null` in JSON. Existing files other than these five are never touched. Every file
+//! the library writes goes through [`write_atomic`] (a temporary file beside it, flushed,
+//! renamed over it, the folder flushed): a kill leaves the old file or the new one.
 //!
 //! [`RunStore`] keeps each finished run in `runs/` of the same folder as it finishes
 //! (`runs/experiment.json`, `runs/a{arm}-r{run}.json`), so that an interrupted
 //! experiment can be resumed, and holds `runs/.lock` while it writes there.
+//! [`run_in_folder`] writes `summary.json` as the last output and then `runs/complete.json`
+//! ([`COMPLETE_JSON`]), the mark that the outputs are complete for those runs.
 //!
 //! A trained controller is kept as a [`SavedController`] (`pgpe train --save`), and
 //! [`save_best_runs`] writes each arm's [`best_run`] as one (`best_<arm>.json`, named by
@@ -26,7 +30,9 @@
 //! while another process writes it, and [`write_partial`] draws the saved runs to
 //! `partial/` (`pgpe status DIR`).
 
+mod atomic;
 mod best;
+mod complete;
 mod csv;
 mod folder;
 mod json;
@@ -36,14 +42,16 @@ mod saved;
 mod status;
 mod store;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
 
+pub use atomic::{temp_path, write_atomic, write_atomic_with};
 pub use best::{best_file_name, best_run, save_best_runs, slug};
+pub use complete::Gap;
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use folder::{FolderRun, Start, log_path, run_in_folder};
 pub use json::{Summary, SummaryArm, write_summary_json};
@@ -52,7 +60,8 @@ pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_w
 pub use saved::SavedController;
 pub use status::{PACE_RUNS, PARTIAL_DIR, State, Status, Stint, status, status_at, write_partial};
 pub use store::{
-    EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer, run_file_name,
+    COMPLETE_JSON, EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer,
+    run_file_name,
 };
 
 /// File name of the aggregated curves.
@@ -67,10 +76,11 @@ pub const CURVES_SVG: &str = "curves.svg";
 pub const CURVES_PNG: &str = "curves.png";
 
 /// Writes the output files of an experiment into `dir`, creating it (and its parents)
-/// if needed: `curves.csv`, `runs.csv`, `summary.json` and, with feature `plot`,
-/// `curves.svg` and `curves.png` (titled with `cfg.name`). `failure` is the error that
-/// stopped the experiment, if any (`result` then holds the finished runs); it is
-/// recorded in `summary.json`.
+/// if needed: `curves.csv`, `runs.csv`, with feature `plot` `curves.svg` and
+/// `curves.png` (titled with `cfg.name`), and last `summary.json`, each atomically
+/// ([`write_atomic`]). `failure` is the error that stopped the experiment, if any
+/// (`result` then holds the finished runs); it is recorded in `summary.json`. Returns
+/// the files written, in that order.
 ///
 /// Errors: [`Error::Io`] naming the folder or file that could not be created or written,
 /// [`Error::Plot`] naming the figure that could not be drawn.
@@ -79,24 +89,26 @@ pub fn write_experiment<E: Serialize>(
     cfg: &ExperimentConfig<E>,
     result: &ExperimentResult,
     failure: Option<&Error>,
-) -> Result<()> {
+) -> Result<Vec<PathBuf>> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-    write_curves_csv(&dir.join(CURVES_CSV), &result.curves)?;
-    write_runs_csv(&dir.join(RUNS_CSV), &result.labels, &result.runs)?;
-    write_summary_json(&dir.join(SUMMARY_JSON), cfg, result, failure)?;
+    let mut written = Vec::new();
+    let path = dir.join(CURVES_CSV);
+    write_curves_csv(&path, &result.curves)?;
+    written.push(path);
+    let path = dir.join(RUNS_CSV);
+    write_runs_csv(&path, &result.labels, &result.runs)?;
+    written.push(path);
     #[cfg(feature = "plot")]
-    plot_curves(
-        &result.curves,
-        &cfg.name,
-        &dir.join(CURVES_SVG),
-        &dir.join(CURVES_PNG),
-    )?;
-    Ok(())
-}
-
-/// Writes `text` to `path`, mapping failures to [`Error::Io`] naming the file.
-fn write_file(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).map_err(|e| Error::io(path, e))
+    {
+        let (svg, png) = (dir.join(CURVES_SVG), dir.join(CURVES_PNG));
+        plot_curves(&result.curves, &cfg.name, &svg, &png)?;
+        written.extend([svg, png]);
+    }
+    // last: a summary.json beside the other outputs says they are all written
+    let path = dir.join(SUMMARY_JSON);
+    write_summary_json(&path, cfg, result, failure)?;
+    written.push(path);
+    Ok(written)
 }
 
 #[cfg(test)]
