@@ -60,6 +60,13 @@ use crate::rng::{Rng, Stream, derive_seed, rng_from_seed};
 use crate::strategy::{Strategy, StrategyConfig, TaskInfo};
 use crate::{Error, Result};
 
+/// The largest `window` (episodes averaged into a curve point): 10⁷.
+pub const MAX_WINDOW: usize = 10_000_000;
+
+/// The most points a run's curve may have (`episodes / record_every`, plus the last
+/// episode): 10⁷.
+pub const MAX_GRID_POINTS: usize = 10_000_000;
+
 /// Budget and recording of one run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TrainConfig {
@@ -92,6 +99,21 @@ impl TrainConfig {
         }
         if self.window == 0 {
             return Err(Error::invalid("window", "must be at least 1"));
+        }
+        if self.window > MAX_WINDOW {
+            return Err(Error::invalid(
+                "window",
+                format!("must be at most {MAX_WINDOW}"),
+            ));
+        }
+        if self.episodes / self.record_every >= MAX_GRID_POINTS as u64 {
+            return Err(Error::invalid(
+                "record_every",
+                format!(
+                    "episodes / record_every must be below {MAX_GRID_POINTS} \
+                     (the curve's grid points); raise record_every or lower episodes"
+                ),
+            ));
         }
         Ok(())
     }
@@ -206,7 +228,7 @@ impl Learner {
         run: Run,
     ) -> Result<Self> {
         let env = make.make()?;
-        let mu = run.init(init, policy.num_params_for(env.as_ref()));
+        let mu = run.init(init, policy.validate_for(env.as_ref())?);
         let strategy = strategy.build(&mu, &TaskInfo::of(env.as_ref()))?;
         Ok(Learner::new(strategy, run))
     }
@@ -291,4 +313,29 @@ pub fn train(
         episodes: seen,
         final_center: strategy.center().to_vec(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_beyond_the_maxima_are_rejected_naming_the_field() {
+        assert!(TrainConfig::default().validate().is_ok());
+        let cfg = |episodes, record_every, window| TrainConfig {
+            episodes,
+            record_every,
+            window,
+        };
+        let err = |c: TrainConfig| c.validate().unwrap_err().to_string();
+        assert!(err(cfg(4000, 20, usize::MAX)).contains("window"));
+        assert!(err(cfg(4000, 20, MAX_WINDOW + 1)).contains("window"));
+        assert!(cfg(4000, 20, MAX_WINDOW).validate().is_ok());
+        assert!(err(cfg(u64::MAX, 1, 50)).contains("record_every"));
+        assert!(err(cfg(MAX_GRID_POINTS as u64, 1, 50)).contains("record_every"));
+        let ok = cfg(MAX_GRID_POINTS as u64 - 1, 1, 50);
+        assert!(ok.validate().is_ok());
+        assert!(ok.grid().len() <= MAX_GRID_POINTS);
+        assert!(cfg(u64::MAX, u64::MAX / 2, 50).validate().is_ok());
+    }
 }

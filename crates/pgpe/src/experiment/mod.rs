@@ -71,6 +71,9 @@ fn default_window() -> usize {
     TrainConfig::default().window
 }
 
+/// The most runs per arm an experiment may have: 10⁶.
+pub const MAX_RUNS: usize = 1_000_000;
+
 /// A whole experiment, as read from TOML; `E` is the environment config type.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -178,14 +181,19 @@ impl<E: MakeEnv> ExperimentConfig<E> {
         if self.runs == 0 {
             return Err(Error::invalid("runs", "must be at least 1"));
         }
+        if self.runs > MAX_RUNS {
+            return Err(Error::invalid(
+                "runs",
+                format!("must be at most {MAX_RUNS}"),
+            ));
+        }
         if self.arms.is_empty() {
             return Err(Error::invalid("arms", "at least one arm is needed"));
         }
         self.train_config().validate()?;
         self.env.validate()?;
-        self.policy.validate()?;
         let env = self.env.make()?;
-        let dim = self.policy.num_params_for(env.as_ref());
+        let dim = self.policy.validate_for(env.as_ref())?;
         for (i, arm) in self.arms.iter().enumerate() {
             if arm.label.trim().is_empty() {
                 return Err(Error::invalid(
@@ -551,6 +559,25 @@ mod tests {
             self.stages.lock().unwrap().push(entry);
             Ok(())
         }
+    }
+
+    #[test]
+    fn sizes_beyond_the_maxima_are_rejected_naming_the_field() {
+        let mut cfg = config();
+        cfg.runs = MAX_RUNS + 1;
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(err.contains("runs"), "{err}");
+        let mut cfg = config();
+        cfg.window = usize::MAX;
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(err.contains("window"), "{err}");
+        let mut cfg = config();
+        cfg.policy = PolicySpec::Jordan {
+            hidden: usize::MAX / 2,
+            output: crate::policy::Activation::Tanh,
+        };
+        let err = cfg.validate().unwrap_err().to_string();
+        assert!(err.contains("policy.hidden"), "{err}");
     }
 
     #[test]

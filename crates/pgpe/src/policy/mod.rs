@@ -161,12 +161,54 @@ impl PolicySpec {
         Ok(())
     }
 
-    /// Number of parameters for the given dimensions (see the table in the module doc).
+    /// Number of parameters for the given dimensions (see the table in the module doc);
+    /// `usize::MAX` when the count does not fit (see
+    /// [`checked_num_params`](PolicySpec::checked_num_params)).
     pub fn num_params(&self, obs_dim: usize, act_dim: usize) -> usize {
+        self.checked_num_params(obs_dim, act_dim)
+            .unwrap_or(usize::MAX)
+    }
+
+    /// Number of parameters for the given dimensions, `None` when it overflows `usize`.
+    pub fn checked_num_params(&self, obs_dim: usize, act_dim: usize) -> Option<usize> {
         match *self {
-            PolicySpec::Linear { bias, .. } => act_dim * obs_dim + if bias { act_dim } else { 0 },
+            PolicySpec::Linear { bias, .. } => {
+                act_dim
+                    .checked_mul(obs_dim)?
+                    .checked_add(if bias { act_dim } else { 0 })
+            }
             PolicySpec::Jordan { hidden, .. } => {
-                hidden * (obs_dim + act_dim) + hidden + act_dim * hidden + act_dim
+                // H·(O+A) + H + A·H + A
+                let inputs = obs_dim.checked_add(act_dim)?;
+                hidden
+                    .checked_mul(inputs)?
+                    .checked_add(hidden)?
+                    .checked_add(act_dim.checked_mul(hidden)?)?
+                    .checked_add(act_dim)
+            }
+        }
+    }
+
+    /// [`validate`](PolicySpec::validate), then the parameter count on `env`'s spaces,
+    /// which must be at most [`MAX_PARAMS`]; errors name `policy.hidden` (or `policy`
+    /// for a linear controller).
+    pub fn validate_for(&self, env: &dyn crate::env::Env) -> crate::Result<usize> {
+        self.validate()?;
+        let (obs, act) = (env.observation_space().dim(), env.action_space().dim());
+        match self.checked_num_params(obs, act) {
+            Some(n) if n <= MAX_PARAMS => Ok(n),
+            _ => {
+                let field = match self {
+                    PolicySpec::Jordan { .. } => "policy.hidden",
+                    PolicySpec::Linear { .. } => "policy",
+                };
+                Err(crate::Error::invalid(
+                    field,
+                    format!(
+                        "the controller would have more than {MAX_PARAMS} parameters \
+                         ({obs} observations, {act} actions)"
+                    ),
+                ))
             }
         }
     }
@@ -181,6 +223,10 @@ impl PolicySpec {
         }
     }
 }
+
+/// The largest parameter count a controller may have (2³¹): far above any controller of
+/// the paper, and small enough that its vectors can be allocated.
+pub const MAX_PARAMS: usize = 1 << 31;
 
 /// How the initial parameter vector μ_init is drawn.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -242,5 +288,22 @@ mod tests {
         .validate()
         .unwrap_err();
         assert!(err.to_string().contains("policy.hidden"));
+    }
+
+    #[test]
+    fn huge_hidden_layers_are_rejected_before_allocation() {
+        let jordan = |h| PolicySpec::Jordan {
+            hidden: h,
+            output: Activation::Tanh,
+        };
+        assert_eq!(jordan(10).checked_num_params(20, 12), Some(462));
+        assert_eq!(jordan(usize::MAX / 4).checked_num_params(20, 12), None);
+        assert_eq!(jordan(usize::MAX / 4).num_params(20, 12), usize::MAX);
+        let env = crate::testing::Quadratic::new(vec![0.0; 2]);
+        assert_eq!(jordan(10).validate_for(&env).unwrap(), 10 * 3 + 10 + 20 + 2);
+        for h in [usize::MAX / 4, 1 << 30] {
+            let err = jordan(h).validate_for(&env).unwrap_err().to_string();
+            assert!(err.contains("policy.hidden"), "{err}");
+        }
     }
 }
