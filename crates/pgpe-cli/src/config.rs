@@ -106,15 +106,15 @@ pub struct TrainFlags<'a> {
 /// The one-arm, one-run experiment that `pgpe train` runs: the flags as the TOML table an
 /// experiment file would hold (`--set` keys as its fields; without `policy.kind` the
 /// environment's own controller), read into the same [`Experiment`] and validated.
+/// `--seed` and `--episodes` are set on the parsed experiment (their whole `u64` range:
+/// TOML integers stop at 2⁶³ − 1); an error in a `--set` value names its key.
 pub fn experiment_from_flags(args: &TrainFlags<'_>) -> Result<Experiment> {
     let mut root = toml::Table::new();
     root.insert("name".into(), "train".into());
     root.insert("runs".into(), 1.into());
-    root.insert("seed".into(), toml::Value::Integer(args.seed.try_into()?));
-    root.insert(
-        "episodes".into(),
-        toml::Value::Integer(args.episodes.try_into()?),
-    );
+    // placeholders, replaced after parsing
+    root.insert("seed".into(), 0.into());
+    root.insert("episodes".into(), 1.into());
     sub_table(&mut root, "env").insert("kind".into(), args.env.to_string().into());
     let mut strategy = toml::Table::new();
     strategy.insert("kind".into(), args.strategy.to_string().into());
@@ -123,29 +123,22 @@ pub fn experiment_from_flags(args: &TrainFlags<'_>) -> Result<Experiment> {
             .split_once('=')
             .ok_or_else(|| anyhow!("--set {set:?}: expected KEY=VALUE"))?;
         let (key, value) = (key.trim(), parse_value(value.trim()));
-        if let Some(field) = key.strip_prefix("env.") {
-            sub_table(&mut root, "env").insert(field.into(), value);
-        } else if let Some(field) = key.strip_prefix("policy.") {
-            sub_table(&mut root, "policy").insert(field.into(), value);
-        } else if TOP_LEVEL.contains(&key) {
-            root.insert(key.into(), value);
-        } else {
-            let field = key.strip_prefix("strategy.").unwrap_or(key);
-            if field.is_empty() {
-                bail!("--set {set:?}: empty key");
-            }
-            strategy.insert(field.into(), value);
-        }
+        match set_scope(key) {
+            (Scope::Env, field) => sub_table(&mut root, "env").insert(field.into(), value),
+            (Scope::Policy, field) => sub_table(&mut root, "policy").insert(field.into(), value),
+            (Scope::Top, field) => root.insert(field.into(), value),
+            (Scope::Strategy, "") => bail!("--set {set:?}: empty key"),
+            (Scope::Strategy, field) => strategy.insert(field.into(), value),
+        };
     }
     // Without `policy.kind` the environment's own controller (`EnvConfig::default_policy`)
     // fills in what `policy.*` did not set.
     if !sub_table(&mut root, "policy").contains_key("kind") {
-        let env: EnvConfig = toml::Value::Table(sub_table(&mut root, "env").clone())
-            .try_into()
-            .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
-            .context("--env/--set env.*")?;
+        let mut env_root = toml::Table::new();
+        env_root.insert("env".into(), sub_table(&mut root, "env").clone().into());
+        let env: EnvOnly = from_table(&env_root, args.sets, "--env/--set env.*")?;
         let policy = sub_table(&mut root, "policy");
-        for (key, value) in toml::Table::try_from(env.default_policy())? {
+        for (key, value) in toml::Table::try_from(env.env.default_policy())? {
             policy.entry(key).or_insert(value);
         }
     }
@@ -153,12 +146,128 @@ pub fn experiment_from_flags(args: &TrainFlags<'_>) -> Result<Experiment> {
     arm.insert("label".into(), args.strategy.to_string().into());
     arm.insert("strategy".into(), strategy.into());
     root.insert("arms".into(), toml::Value::Array(vec![arm.into()]));
-    let cfg: Experiment = root
-        .try_into()
-        .map_err(|e: toml::de::Error| anyhow!("{}", e.message().trim().replace('\n', " ")))
-        .context("--env/--strategy/--set")?;
+    let mut cfg: Experiment = from_table(&root, args.sets, "--env/--strategy/--set")?;
+    cfg.seed = args.seed;
+    cfg.episodes = args.episodes;
     cfg.validate().context("--env/--strategy/--set")?;
     Ok(cfg)
+}
+
+/// Only the `env` table, to read the environment before the controller is chosen.
+#[derive(Deserialize)]
+struct EnvOnly {
+    env: EnvConfig,
+}
+
+/// Where a `--set` key goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Scope {
+    /// The top level of the experiment (`init`, `window`, …).
+    Top,
+    /// `env.FIELD`.
+    Env,
+    /// `policy.FIELD`.
+    Policy,
+    /// The arm's strategy (`strategy.FIELD` or a bare field).
+    Strategy,
+}
+
+/// The scope of a `--set` key and its field within it.
+fn set_scope(key: &str) -> (Scope, &str) {
+    if let Some(field) = key.strip_prefix("env.") {
+        (Scope::Env, field)
+    } else if let Some(field) = key.strip_prefix("policy.") {
+        (Scope::Policy, field)
+    } else if TOP_LEVEL.contains(&key) {
+        (Scope::Top, key)
+    } else {
+        (
+            Scope::Strategy,
+            key.strip_prefix("strategy.").unwrap_or(key),
+        )
+    }
+}
+
+/// The scope of the table a TOML document (as `toml::to_string` writes it) is in at
+/// `offset`: the last `[header]` before it.
+fn scope_at(text: &str, offset: usize) -> Scope {
+    let header = text[..offset.min(text.len())]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['));
+    match header.map(|h| h.trim_matches(|c| c == '[' || c == ']')) {
+        None => Scope::Top,
+        Some("env") => Scope::Env,
+        Some("policy") => Scope::Policy,
+        Some(_) => Scope::Strategy,
+    }
+}
+
+/// Reads `table` into `T`; an error at a value given by `--set` names that key
+/// (`--set learning_rate: invalid type: …`), any other is prefixed with `flags`. The key is found from the error's place in
+/// the table written as TOML, or else (the tagged tables, whose errors point at the table)
+/// as the last `--set` without which the error goes away or changes.
+fn from_table<T: serde::de::DeserializeOwned>(
+    table: &toml::Table,
+    sets: &[String],
+    flags: &str,
+) -> Result<T> {
+    let text = toml::to_string(table)?;
+    let err = match toml::from_str(&text) {
+        Ok(value) => return Ok(value),
+        Err(e) => e,
+    };
+    let msg = err.message().trim().replace('\n', " ");
+    let keys = || {
+        sets.iter()
+            .rev()
+            .filter_map(|set| set.split_once('=').map(|(k, _)| k.trim()))
+    };
+    let at_span = err.span().and_then(|span| {
+        let field = key_before(&text, span.start)?;
+        let scope = scope_at(&text, span.start);
+        keys().find(|k| set_scope(k) == (scope, field))
+    });
+    let key = at_span.or_else(|| {
+        keys().find(|k| {
+            let Some(rest) = without_key(table, k) else {
+                return false;
+            };
+            let again = toml::to_string(&rest)
+                .ok()
+                .map(|t| toml::from_str::<T>(&t).map(|_| ()));
+            match again {
+                Some(Ok(())) => true,
+                Some(Err(e)) => e.message().trim().replace('\n', " ") != msg,
+                None => false,
+            }
+        })
+    });
+    match key {
+        Some(key) => Err(anyhow!("--set {key}: {msg}")),
+        None => Err(anyhow!("{flags}: {msg}")),
+    }
+}
+
+/// `table` without the field a `--set` key sets, or `None` if it has no such field.
+fn without_key(table: &toml::Table, key: &str) -> Option<toml::Table> {
+    let mut rest = table.clone();
+    let (scope, field) = set_scope(key);
+    let holder = match scope {
+        Scope::Top => &mut rest,
+        Scope::Env => rest.get_mut("env")?.as_table_mut()?,
+        Scope::Policy => rest.get_mut("policy")?.as_table_mut()?,
+        Scope::Strategy => rest
+            .get_mut("arms")?
+            .as_array_mut()?
+            .first_mut()?
+            .as_table_mut()?
+            .get_mut("strategy")?
+            .as_table_mut()?,
+    };
+    holder.remove(field)?;
+    Some(rest)
 }
 
 #[cfg(test)]

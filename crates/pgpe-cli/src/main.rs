@@ -6,9 +6,30 @@
 //! errors and calls the `pgpe` library. Every error prints one line on stderr and exits
 //! with code 2.
 
+/// `print!` to stdout whose write error ends the command with the usual one-line error
+/// (`stdout: No space left on device`) instead of a panic; use it in functions that
+/// return `anyhow::Result`.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::write_stdout(format_args!($($arg)*))?
+    };
+}
+
+/// `println!` to stdout as [`out!`] does.
+macro_rules! outln {
+    () => {
+        out!("\n")
+    };
+    ($($arg:tt)*) => {
+        out!("{}\n", format_args!($($arg)*))
+    };
+}
+
 mod cmd;
 mod config;
 
+use std::fmt;
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -66,6 +87,23 @@ fn default_sigpipe() {
     }
 }
 
+/// Writes `args` to stdout; a failed write (a full disk, a closed descriptor) is an error
+/// naming stdout. (A closed pipe ends the process quietly first: see [`default_sigpipe`].)
+fn write_stdout(args: fmt::Arguments<'_>) -> anyhow::Result<()> {
+    std::io::stdout()
+        .lock()
+        .write_fmt(args)
+        .map_err(|e| anyhow::Error::new(e).context("stdout"))
+}
+
+/// Flushes what stdout still buffers (text after the last newline) with the same error.
+fn flush_stdout() -> anyhow::Result<()> {
+    std::io::stdout()
+        .lock()
+        .flush()
+        .map_err(|e| anyhow::Error::new(e).context("stdout"))
+}
+
 /// The error and its causes on one line, joined by `: ` (as `{:#}` does), skipping a cause
 /// whose text already ends the line: the library's errors print their source themselves
 /// (`path: No such file or directory`).
@@ -109,7 +147,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cmd::eval::run(args),
         Command::Bench(args) => cmd::bench::run(args),
     };
-    match result {
+    match result.and_then(|()| flush_stdout()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {}", one_line(&e));

@@ -61,7 +61,7 @@ struct OptimizerArgs {
     /// Population size P (even).
     #[arg(long, default_value_t = 200)]
     popsize: usize,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores, at most 1024).
     #[arg(long)]
     threads: Option<usize>,
     /// Materialised matrix or streamed candidates.
@@ -144,9 +144,9 @@ fn optimizer(a: &OptimizerArgs) -> Result<()> {
             "peak_rss_mb": peak_rss_mb(),
             "load1": load1(),
         });
-        println!("{rec}");
+        outln!("{rec}");
     } else {
-        println!(
+        outln!(
             "{} N={n} P={p}: ask {:.4} ms, tell {:.4} ms, ask+tell {:.4} ms (median of {}), \
              peak RSS {:.0} MB",
             variant(mode, threads),
@@ -205,7 +205,7 @@ fn run_cell(exe: &Path, n: usize, p: usize, mode: BenchMode, threads: usize) -> 
             String::from_utf8_lossy(&out.stderr).trim()
         );
     }
-    print!("{}", String::from_utf8_lossy(&out.stdout));
+    out!("{}", String::from_utf8_lossy(&out.stdout));
     Ok(())
 }
 
@@ -220,14 +220,15 @@ fn rollout_bench(a: &RolloutArgs) -> Result<()> {
         let steps_per_s =
             with_threads(Some(threads), || bench.steps_per_second(threads, a.seconds))??;
         if a.json {
-            println!(
+            outln!(
                 "{}",
                 json!({"env": a.env, "threads": threads, "steps_per_s": steps_per_s})
             );
         } else {
-            println!(
+            outln!(
                 "{}: {threads} thread(s): {:.3e} steps/s",
-                a.env, steps_per_s
+                a.env,
+                steps_per_s
             );
         }
     }

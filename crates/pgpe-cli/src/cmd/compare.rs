@@ -55,8 +55,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let point = curve.episodes[i];
     let runs: Vec<String> = result.curves.iter().map(|c| c.runs.to_string()).collect();
     let arms = result.labels.len();
-    println!("{}: {arms} arms, runs {}", path.display(), runs.join("/"));
+    outln!("{}: {arms} arms, runs {}", path.display(), runs.join("/"));
     let paired = result.paired_at(reference, Some(point));
-    super::print_paired(&paired, &format!("episode {point}"), 3);
+    super::print_paired(&paired, &format!("episode {point}"), 3)?;
     Ok(())
 }

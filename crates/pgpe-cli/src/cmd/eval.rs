@@ -15,12 +15,15 @@ use serde_json::json;
 
 use super::{Bar, with_threads};
 
+/// The most episodes `--episodes` may ask for (every episode is kept for the CSV).
+pub const MAX_EPISODES: u64 = 10_000_000;
+
 /// Arguments of `pgpe eval`.
 #[derive(Args, Debug)]
 pub struct EvalArgs {
     /// A saved controller (JSON of `pgpe train --save` or an experiment's best_*.json).
     file: PathBuf,
-    /// Episodes to play.
+    /// Episodes to play (at most 10⁷).
     #[arg(long, default_value_t = 100)]
     episodes: u64,
     /// Seed of the first episode; episode e uses seed + e (default: the saved seed, so
@@ -35,7 +38,7 @@ pub struct EvalArgs {
     /// metrics) instead of the table.
     #[arg(long)]
     json: bool,
-    /// Worker threads (default: all cores); the result does not depend on it.
+    /// Worker threads (default: all cores, at most 1024); the result does not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// No progress bar.
@@ -48,6 +51,10 @@ pub fn run(args: EvalArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes: must be at least 1");
     }
+    if args.episodes > MAX_EPISODES {
+        bail!("--episodes: must be at most {MAX_EPISODES}");
+    }
+    super::check_threads(args.threads)?;
     let saved = SavedController::load(&args.file)?;
     let seed = args.seed.unwrap_or(saved.seed);
     // Open the CSV before playing, so a bad path fails before the work, not after it.
@@ -70,9 +77,9 @@ pub fn run(args: EvalArgs) -> Result<()> {
             .with_context(|| format!("{}", path.display()))?;
     }
     if args.json {
-        println!("{}", summary_json(&eval, seed));
+        outln!("{}", summary_json(&eval, seed));
     } else {
-        print!("{}", report(&eval, &args.file.display().to_string(), seed));
+        out!("{}", report(&eval, &args.file.display().to_string(), seed));
     }
     Ok(())
 }

@@ -36,12 +36,12 @@ pub fn run() -> Result<()> {
     root.insert("env".into(), envs.into());
     root.insert("policy".into(), policies.into());
     root.insert("strategy".into(), strategies.into());
-    println!(
+    outln!(
         "# Defaults. Use as `env = {{ kind = \"cartpole\", ... }}`, `policy = {{ kind = \"linear\", ... }}`,"
     );
-    println!(
+    outln!(
         "# `strategy = {{ kind = \"pgpe\", ... }}` in experiment files, or with `pgpe train --set KEY=VALUE`."
     );
-    print!("{}", toml::to_string(&root)?);
+    out!("{}", toml::to_string(&root)?);
     Ok(())
 }

@@ -79,14 +79,29 @@ impl Observer for Bar {
     }
 }
 
-/// Runs `f` on a rayon pool of `threads` threads (all cores when `None`).
+/// The most worker threads `--threads` may ask for.
+pub const MAX_THREADS: usize = 1024;
+
+/// Checks a `--threads` value: from 1 to [`MAX_THREADS`] (or none: all cores).
+pub fn check_threads(threads: Option<usize>) -> anyhow::Result<()> {
+    match threads {
+        Some(0) => anyhow::bail!("--threads: must be at least 1"),
+        Some(n) if n > MAX_THREADS => {
+            anyhow::bail!("--threads: must be at most {MAX_THREADS}, got {n}")
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Runs `f` on a rayon pool of `threads` threads (all cores when `None`); the count is
+/// checked by [`check_threads`] first.
 pub fn with_threads<T: Send>(
     threads: Option<usize>,
     f: impl FnOnce() -> T + Send,
 ) -> anyhow::Result<T> {
+    check_threads(threads)?;
     match threads {
         None => Ok(f()),
-        Some(0) => anyhow::bail!("--threads: must be at least 1"),
         Some(n) => {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build()?;
             Ok(pool.install(f))
@@ -97,17 +112,26 @@ pub fn with_threads<T: Send>(
 /// Prints one arm against each other arm, run by run at the grid point described by `at`
 /// ([`pgpe::experiment::ExperimentResult::paired_at`]), with differences to `digits`
 /// decimals; nothing when no two arms share a finished run.
-pub fn print_paired(paired: &[pgpe::experiment::Paired], at: &str, digits: usize) {
+pub fn print_paired(
+    paired: &[pgpe::experiment::Paired],
+    at: &str,
+    digits: usize,
+) -> anyhow::Result<()> {
     let Some(first) = paired.iter().find(|p| p.pairs > 0) else {
-        return;
+        return Ok(());
     };
-    println!(
+    outln!(
         "{} against each arm, run by run (same seeds) at {at}:",
         first.label
     );
-    println!(
+    outln!(
         "{:<28} {:>7} {:>7} {:>7} {:>12} {:>10}",
-        "vs", "pairs", "ahead", "behind", "mean diff", "p (W)"
+        "vs",
+        "pairs",
+        "ahead",
+        "behind",
+        "mean diff",
+        "p (W)"
     );
     for p in paired.iter().filter(|p| p.pairs > 0) {
         let diff = p.mean_difference.unwrap_or(f64::NAN);
@@ -117,9 +141,13 @@ pub fn print_paired(paired: &[pgpe::experiment::Paired], at: &str, digits: usize
         } else {
             format!("{:.1e}", p.p_value)
         };
-        println!(
+        outln!(
             "{:<28} {:>7} {:>7} {:>7} {diff:>12.digits$} {pv:>10}",
-            p.against, p.pairs, p.ahead, p.behind
+            p.against,
+            p.pairs,
+            p.ahead,
+            p.behind
         );
     }
+    Ok(())
 }

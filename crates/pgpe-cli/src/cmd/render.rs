@@ -5,8 +5,9 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
 use clap::Args;
+use pgpe::env::MakeEnv as _;
 use pgpe_envs::render::{RenderOptions, SavedController, render};
 
 /// Arguments of `pgpe render`.
@@ -28,9 +29,25 @@ pub struct RenderArgs {
     strip: usize,
 }
 
+/// The longest episode `pgpe render` records (every step is kept until the frames are
+/// picked): 10⁶ steps, far above the paper's time limits (at most 2000).
+pub const MAX_RENDER_STEPS: u32 = 1_000_000;
+
 /// Replays and draws.
 pub fn run(args: RenderArgs) -> Result<()> {
     let saved = SavedController::load(&args.file)?;
+    let max_steps = saved
+        .env
+        .make()
+        .with_context(|| format!("{}", args.file.display()))?
+        .max_steps();
+    if max_steps > MAX_RENDER_STEPS {
+        bail!(
+            "{}: invalid value for `env.max_steps`: {max_steps} steps are too many to \
+             render (at most {MAX_RENDER_STEPS})",
+            args.file.display()
+        );
+    }
     let seed = args.seed.unwrap_or(saved.seed);
     let options = RenderOptions {
         frames: args.frames,
@@ -39,7 +56,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
     let out = render(&saved, seed, &args.out, &options)
         .with_context(|| format!("{}", args.file.display()))?;
-    println!(
+    outln!(
         "episode of {} steps from seed {seed}, return {:.3}: {} ({} frames), {} ({} panels)",
         out.steps,
         out.episode_return,

@@ -32,7 +32,7 @@ pub struct RunArgs {
     /// Override the experiment seed.
     #[arg(long)]
     seed: Option<u64>,
-    /// Worker threads (default: all cores). Results do not depend on it.
+    /// Worker threads (default: all cores, at most 1024). Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
     /// No progress bar and no table on stdout.
@@ -53,9 +53,7 @@ pub struct RunArgs {
 
 /// Runs the experiment (or the curriculum) and prints its table.
 pub fn run(args: RunArgs) -> Result<()> {
-    if args.threads == Some(0) {
-        anyhow::bail!("--threads: must be at least 1");
-    }
+    super::check_threads(args.threads)?;
     let (mut cfg, curriculum) = load_experiment(&args.file)?;
     if let Some(runs) = args.runs {
         cfg.runs = runs;
@@ -117,7 +115,7 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
             done.store.display()
         ),
     };
-    println!(
+    outln!(
         "{}: {} arms × {} runs × {} episodes in {wall:.1} s{resumed} → {}",
         cfg.name,
         cfg.arms.len(),
@@ -125,13 +123,16 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
         cfg.episodes,
         out.display()
     );
-    println!(
+    outln!(
         "{:<28} {:>12} {:>10} {:>12}",
-        "arm", "final mean", "½ std", "auc"
+        "arm",
+        "final mean",
+        "½ std",
+        "auc"
     );
     for curve in &done.result.curves {
         let s = curve.summary();
-        println!(
+        outln!(
             "{:<28} {:>12.2} {:>10.2} {:>12.2}",
             s.label,
             s.final_mean,
@@ -139,7 +140,7 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
             s.auc
         );
     }
-    super::print_paired(&done.result.paired(), "the last point", 2);
+    super::print_paired(&done.result.paired(), "the last point", 2)?;
     Ok(())
 }
 
@@ -171,8 +172,8 @@ fn curriculum_run(
         ))
     })?;
     if !args.quiet {
-        print!("{}", result.success_markdown());
-        println!("\n→ {}", out.display());
+        out!("{}", result.success_markdown());
+        outln!("\n→ {}", out.display());
     }
     Ok(())
 }

@@ -9,17 +9,34 @@
 use std::path::Path;
 use std::time::Duration;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use pgpe::output::{EXPERIMENT_JSON, RUNS_DIR, State, Status, status, write_partial};
 use pgpe_envs::EnvConfig;
 
 /// Prints the state of the experiment in `dir` and writes `dir/partial/`.
 pub fn run(dir: &Path) -> Result<()> {
+    check_config(dir)?;
     let st = status::<EnvConfig>(dir).map_err(|e| with_hint(dir, e))?;
-    print_status(dir, &st);
+    print_status(dir, &st)?;
     let out = write_partial(dir, &st)?;
-    println!("partial curves → {}", out.display());
+    outln!("partial curves → {}", out.display());
     Ok(())
+}
+
+/// Validates `dir/runs/experiment.json` as `pgpe run` validates an experiment file (a
+/// hand-edited `record_every = 0` is an error naming the file and the field, not a
+/// division by zero). A file that cannot be read or parsed is left to [`status`], which
+/// names it.
+fn check_config(dir: &Path) -> Result<()> {
+    let path = dir.join(RUNS_DIR).join(EXPERIMENT_JSON);
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let Ok(cfg) = serde_json::from_str::<crate::config::Experiment>(&text) else {
+        return Ok(());
+    };
+    cfg.validate()
+        .with_context(|| format!("{}", path.display()))
 }
 
 /// `e`, and when it is the failure to read `dir/runs/experiment.json`, which folders
@@ -38,7 +55,7 @@ fn with_hint(dir: &Path, e: pgpe::Error) -> anyhow::Error {
 
 /// Prints `st`: the runs saved, the state, the writer and its pace, the arms' table and
 /// the first arm against each other run by run.
-fn print_status(dir: &Path, st: &Status<EnvConfig>) {
+fn print_status(dir: &Path, st: &Status<EnvConfig>) -> Result<()> {
     let (saved, total) = (st.saved, st.total);
     let state = match st.state {
         State::Running { .. } => "running".to_string(),
@@ -48,9 +65,9 @@ fn print_status(dir: &Path, st: &Status<EnvConfig>) {
             dir.display()
         ),
     };
-    println!("{}: {saved} of {total} runs saved, {state}", st.config.name);
+    outln!("{}: {saved} of {total} runs saved, {state}", st.config.name);
     if let Some(ago) = st.last_saved {
-        println!("last run saved {} ago", short_duration(ago));
+        outln!("last run saved {} ago", short_duration(ago));
     }
     if let State::Running { pid, stint } = st.state {
         let pid = pid.map_or("a process".to_string(), |p| format!("process {p}"));
@@ -59,34 +76,41 @@ fn print_status(dir: &Path, st: &Status<EnvConfig>) {
                 let new = stint.saved;
                 let runs = if new == 1 { "run" } else { "runs" };
                 let running = short_duration(stint.elapsed);
-                print!("{pid} has saved {new} {runs} in {running}");
+                out!("{pid} has saved {new} {runs} in {running}");
             }
-            None => print!("{pid} is writing it"),
+            None => out!("{pid} is writing it"),
         }
         match (st.pace, st.left) {
-            (Some(every), Some(left)) => println!(
+            (Some(every), Some(left)) => outln!(
                 "; about {} to go at the recent pace (a run every {})",
                 short_duration(left),
                 short_duration(every)
             ),
-            _ => println!(),
+            _ => outln!(),
         }
     }
-    println!(
+    outln!(
         "{:<28} {:>7} {:>12} {:>10} {:>12}",
-        "arm", "runs", "final mean", "½ std", "auc"
+        "arm",
+        "runs",
+        "final mean",
+        "½ std",
+        "auc"
     );
     for curve in &st.result.curves {
         let s = curve.summary();
         let runs = format!("{}/{}", s.runs, st.config.runs);
         if s.runs == 0 {
-            println!(
+            outln!(
                 "{:<28} {runs:>7} {:>12} {:>10} {:>12}",
-                s.label, "-", "-", "-"
+                s.label,
+                "-",
+                "-",
+                "-"
             );
             continue;
         }
-        println!(
+        outln!(
             "{:<28} {runs:>7} {:>12.3} {:>10.3} {:>12.3}",
             s.label,
             s.final_mean,
@@ -94,7 +118,7 @@ fn print_status(dir: &Path, st: &Status<EnvConfig>) {
             s.auc
         );
     }
-    super::print_paired(&st.result.paired(), "the last point", 3);
+    super::print_paired(&st.result.paired(), "the last point", 3)
 }
 
 /// `d` as `"42 s"`, `"1 min 56 s"` (under ten minutes), `"17 min"` or `"3 h 05 min"`

@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
+use pgpe::env::MakeEnv as _;
 use pgpe::eval::RayonEvaluator;
 use pgpe::experiment::{RunResult, run_one};
 use pgpe::observe::JsonLog;
@@ -47,7 +48,7 @@ pub struct TrainArgs {
     /// Also print the final center (the controller's parameters) as `center = [...]`.
     #[arg(long)]
     print_center: bool,
-    /// Worker threads for evaluating candidates (default: all cores).
+    /// Worker threads for evaluating candidates (default: all cores, at most 1024).
     #[arg(long)]
     threads: Option<usize>,
     /// No progress bar.
@@ -68,6 +69,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
         seed: args.seed,
         sets: &args.sets,
     };
+    super::check_threads(args.threads)?;
     let cfg = experiment_from_flags(&flags)?;
     let mut evaluator = RayonEvaluator::new(Arc::new(cfg.env.clone()), cfg.policy.clone())?;
     let bar = super::Bar::episodes(cfg.episodes, args.quiet || args.json);
@@ -92,10 +94,13 @@ pub fn run(args: TrainArgs) -> Result<()> {
             .context("--save")?;
     }
     let history = &run.history;
+    // what was trained: the built config (`--set env.kind=…` may replace `--env`)
+    let env = cfg.env.label();
+    let strategy = cfg.arms[0].strategy.kind();
     if args.json {
         let out = json!({
-            "env": args.env,
-            "strategy": args.strategy,
+            "env": env,
+            "strategy": strategy,
             "seed": cfg.seed,
             "episodes": history.episodes,
             "final_mean": history.final_value(),
@@ -105,19 +110,17 @@ pub fn run(args: TrainArgs) -> Result<()> {
             "wall_s": wall,
             "config": cfg,
         });
-        println!("{out}");
+        outln!("{out}");
     } else {
-        println!(
-            "{} on {}: {} episodes in {wall:.2} s; mean return of the last {} episodes {:.3}, best {:.3}",
-            args.strategy,
-            args.env,
+        outln!(
+            "{strategy} on {env}: {} episodes in {wall:.2} s; mean return of the last {} episodes {:.3}, best {:.3}",
             history.episodes,
             cfg.window,
             history.final_value(),
             history.best_return
         );
         if args.print_center {
-            println!("center = {:?}", history.final_center);
+            outln!("center = {:?}", history.final_center);
         }
     }
     Ok(())
