@@ -330,4 +330,48 @@ mod tests {
         let e = parse_experiment(&text, p).unwrap_err().to_string();
         assert!(e.contains("bogus"), "{e}");
     }
+
+    fn train(sets: &[&str], seed: u64, episodes: u64) -> Result<Experiment> {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        experiment_from_flags(&TrainFlags {
+            env: "cartpole",
+            strategy: "pgpe",
+            episodes,
+            seed,
+            sets: &sets,
+        })
+    }
+
+    #[test]
+    fn a_bad_set_value_names_its_key() {
+        let cases: [(&[&str], &str); 5] = [
+            (&["learning_rate=abc"], "--set learning_rate: "),
+            (&["strategy.samples=abc"], "--set strategy.samples: "),
+            (&["env.max_steps=abc"], "--set env.max_steps: "),
+            (&["window=abc"], "--set window: "),
+            (
+                &["policy.kind=jordan", "policy.hidden=abc"],
+                "--set policy.hidden: ",
+            ),
+        ];
+        for (sets, key) in cases {
+            let e = format!("{:#}", train(sets, 1, 100).unwrap_err());
+            assert!(e.starts_with(key), "{sets:?}: {e}");
+        }
+        // an error no --set caused keeps the flags' prefix
+        let e = format!("{:#}", train(&[], 1, 0).unwrap_err());
+        assert!(e.starts_with("--env/--strategy/--set: "), "{e}");
+    }
+
+    #[test]
+    fn seeds_and_budgets_take_the_whole_u64_range() {
+        for seed in [1 << 63, u64::MAX] {
+            assert_eq!(train(&[], seed, 100).unwrap().seed, seed);
+        }
+        let cfg = train(&["record_every=1000000000000000000"], 2010, u64::MAX).unwrap();
+        assert_eq!(cfg.episodes, u64::MAX);
+        // what the flags build, also when --set replaces --env
+        let cfg = train(&["env.kind=ship"], 2010, 100).unwrap();
+        assert_eq!(pgpe::env::MakeEnv::label(&cfg.env), "ship");
+    }
 }
