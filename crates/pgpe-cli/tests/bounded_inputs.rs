@@ -9,24 +9,27 @@ mod common;
 
 use common::*;
 
-/// A controller saved by a short `pgpe train` in `dir`.
-fn saved_controller(dir: &Path) -> String {
+/// A controller for `env` saved by a short `pgpe train` in `dir`.
+fn saved_controller(dir: &Path, env: &str) -> String {
     let saved = dir.join("c.json").display().to_string();
-    ok(&pgpe(&[
+    let args = [
         "train",
+        "--env",
+        env,
         "--episodes",
         "40",
         "--quiet",
         "--save",
         &saved,
-    ]));
+    ];
+    ok(&pgpe(&args));
     saved
 }
 
 #[test]
 fn thousands_of_threads_are_refused_naming_the_flag() {
     let tmp = tempfile::tempdir().unwrap();
-    let saved = saved_controller(tmp.path());
+    let saved = saved_controller(tmp.path(), "cartpole");
     let out = tmp.path().join("out").display().to_string();
     let smoke = smoke();
     let commands: [&[&str]; 4] = [
@@ -60,7 +63,7 @@ fn thousands_of_threads_are_refused_naming_the_flag() {
 #[test]
 fn eval_episodes_beyond_the_maximum_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
-    let saved = saved_controller(tmp.path());
+    let saved = saved_controller(tmp.path(), "cartpole");
     for n in ["10000001", "18446744073709551615"] {
         let o = pgpe(&["eval", &saved, "--episodes", n, "--quiet"]);
         assert_bad(&o, "--episodes: must be at most 10000000");
@@ -70,14 +73,14 @@ fn eval_episodes_beyond_the_maximum_are_refused() {
 #[test]
 fn render_refuses_a_time_limit_too_long_to_record() {
     let tmp = tempfile::tempdir().unwrap();
-    let saved = saved_controller(tmp.path());
+    let saved = saved_controller(tmp.path(), "ship");
     let text = std::fs::read_to_string(&saved).unwrap();
     let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
     json["env"]["max_steps"] = 4_000_000_000u32.into();
     std::fs::write(&saved, json.to_string()).unwrap();
     let out = tmp.path().join("r").display().to_string();
     assert_bad(&pgpe(&["render", &saved, "--out", &out]), "env.max_steps");
-    assert!(!tmp.path().join("r").join("cartpole.gif").exists());
+    assert!(!tmp.path().join("r").join("ship.gif").exists());
 }
 
 #[test]
