@@ -61,6 +61,17 @@ fn thousands_of_threads_are_refused_naming_the_flag() {
 }
 
 #[test]
+fn benchmark_populations_beyond_the_maximum_are_refused() {
+    for (dim, popsize, needle) in [
+        ("4611686018427387904", "2", "--dim: must be at most"),
+        ("1000000000", "200", "--dim × --popsize: must be at most"),
+    ] {
+        let args = ["bench", "optimizer", "--dim", dim, "--popsize", popsize];
+        assert_bad(&pgpe(&args), needle);
+    }
+}
+
+#[test]
 fn eval_episodes_beyond_the_maximum_are_refused() {
     let tmp = tempfile::tempdir().unwrap();
     let saved = saved_controller(tmp.path(), "cartpole");

@@ -55,7 +55,7 @@ impl From<Mode> for BenchMode {
 
 #[derive(Args, Debug)]
 struct OptimizerArgs {
-    /// Number of parameters N.
+    /// Number of parameters N (at most 2³¹, and N × P at most 2³⁰).
     #[arg(long, default_value_t = 10_000)]
     dim: usize,
     /// Population size P (even).
@@ -121,11 +121,21 @@ fn reps_from_env() -> Result<Reps> {
     })
 }
 
+/// The most values (`--dim` × `--popsize`) a benchmarked population may hold: 2³⁰
+/// (8 GiB of `f64`), four times the largest cell of the peers' table.
+pub const MAX_CELLS: usize = 1 << 30;
+
 fn optimizer(a: &OptimizerArgs) -> Result<()> {
     let reps = reps_from_env()?;
     let (n, p, mode) = (a.dim, a.popsize, BenchMode::from(a.mode));
     if n == 0 {
         bail!("--dim: must be at least 1");
+    }
+    if n > pgpe::policy::MAX_PARAMS {
+        bail!("--dim: must be at most {}", pgpe::policy::MAX_PARAMS);
+    }
+    if n.checked_mul(p).is_none_or(|cells| cells > MAX_CELLS) {
+        bail!("--dim × --popsize: must be at most {MAX_CELLS} (the population's values)");
     }
     let (threads, timing) = with_threads(a.threads, || {
         (
