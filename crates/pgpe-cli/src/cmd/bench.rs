@@ -55,13 +55,13 @@ impl From<Mode> for BenchMode {
 
 #[derive(Args, Debug)]
 struct OptimizerArgs {
-    /// Number of parameters N.
+    /// Number of parameters N (at most 2³¹, and N × P at most 2³⁰).
     #[arg(long, default_value_t = 10_000)]
     dim: usize,
     /// Population size P (even).
     #[arg(long, default_value_t = 200)]
     popsize: usize,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores, at most 1024).
     #[arg(long)]
     threads: Option<usize>,
     /// Materialised matrix or streamed candidates.
@@ -121,11 +121,21 @@ fn reps_from_env() -> Result<Reps> {
     })
 }
 
+/// The most values (`--dim` × `--popsize`) a benchmarked population may hold: 2³⁰
+/// (8 GiB of `f64`), four times the largest cell of the peers' table.
+pub const MAX_CELLS: usize = 1 << 30;
+
 fn optimizer(a: &OptimizerArgs) -> Result<()> {
     let reps = reps_from_env()?;
     let (n, p, mode) = (a.dim, a.popsize, BenchMode::from(a.mode));
     if n == 0 {
         bail!("--dim: must be at least 1");
+    }
+    if n > pgpe::policy::MAX_PARAMS {
+        bail!("--dim: must be at most {}", pgpe::policy::MAX_PARAMS);
+    }
+    if n.checked_mul(p).is_none_or(|cells| cells > MAX_CELLS) {
+        bail!("--dim × --popsize: must be at most {MAX_CELLS} (the population's values)");
     }
     let (threads, timing) = with_threads(a.threads, || {
         (
@@ -144,9 +154,9 @@ fn optimizer(a: &OptimizerArgs) -> Result<()> {
             "peak_rss_mb": peak_rss_mb(),
             "load1": load1(),
         });
-        println!("{rec}");
+        outln!("{rec}");
     } else {
-        println!(
+        outln!(
             "{} N={n} P={p}: ask {:.4} ms, tell {:.4} ms, ask+tell {:.4} ms (median of {}), \
              peak RSS {:.0} MB",
             variant(mode, threads),
@@ -205,7 +215,7 @@ fn run_cell(exe: &Path, n: usize, p: usize, mode: BenchMode, threads: usize) -> 
             String::from_utf8_lossy(&out.stderr).trim()
         );
     }
-    print!("{}", String::from_utf8_lossy(&out.stdout));
+    out!("{}", String::from_utf8_lossy(&out.stdout));
     Ok(())
 }
 
@@ -220,14 +230,15 @@ fn rollout_bench(a: &RolloutArgs) -> Result<()> {
         let steps_per_s =
             with_threads(Some(threads), || bench.steps_per_second(threads, a.seconds))??;
         if a.json {
-            println!(
+            outln!(
                 "{}",
                 json!({"env": a.env, "threads": threads, "steps_per_s": steps_per_s})
             );
         } else {
-            println!(
+            outln!(
                 "{}: {threads} thread(s): {:.3e} steps/s",
-                a.env, steps_per_s
+                a.env,
+                steps_per_s
             );
         }
     }
