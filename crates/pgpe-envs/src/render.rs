@@ -20,6 +20,7 @@
 
 use std::path::Path;
 
+use pgpe::output::write_atomic_with;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -131,27 +132,31 @@ pub fn render(
     pgpe::output::ensure_font().map_err(plot_err(&gif))?;
 
     let frames = pick(trace.len(), options.frames);
-    {
-        let root = BitMapBackend::gif(&gif, size, options.delay_ms)
+    write_atomic_with(&gif, |tmp| {
+        let root = BitMapBackend::gif(tmp, size, options.delay_ms)
             .map_err(|e| plot_err(&gif)(e.to_string()))?
             .into_drawing_area();
         for &k in &frames {
             draw(&root, &trace, k).map_err(plot_err(&gif))?;
             root.present().map_err(|e| plot_err(&gif)(e.to_string()))?;
         }
-    }
+        Ok(())
+    })?;
     let panels = pick(trace.len(), options.strip);
     {
         let (rows, cols) = strip_grid(panels.len());
         let pixels = (size.0 * cols as u32, size.1 * rows as u32);
-        let root = BitMapBackend::new(&strip, pixels).into_drawing_area();
-        root.fill(&WHITE)
-            .map_err(|e| plot_err(&strip)(e.to_string()))?;
-        for (area, &k) in root.split_evenly((rows, cols)).iter().zip(&panels) {
-            draw(area, &trace, k).map_err(plot_err(&strip))?;
-        }
-        root.present()
-            .map_err(|e| plot_err(&strip)(e.to_string()))?;
+        write_atomic_with(&strip, |tmp| {
+            let root = BitMapBackend::new(tmp, pixels).into_drawing_area();
+            root.fill(&WHITE)
+                .map_err(|e| plot_err(&strip)(e.to_string()))?;
+            for (area, &k) in root.split_evenly((rows, cols)).iter().zip(&panels) {
+                draw(area, &trace, k).map_err(plot_err(&strip))?;
+            }
+            root.present()
+                .map_err(|e| plot_err(&strip)(e.to_string()))?;
+            Ok(())
+        })?;
     }
     Ok(Rendered {
         gif,

@@ -12,6 +12,7 @@
 
 use std::path::Path;
 
+use pgpe::output::write_atomic_with;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
@@ -167,25 +168,29 @@ pub(crate) fn render(
         View::grasp()
     };
     let picked = pick(frames.len(), options.frames);
-    {
-        let root = BitMapBackend::gif(&gif, SIZE, options.delay_ms)
+    write_atomic_with(&gif, |tmp| {
+        let root = BitMapBackend::gif(tmp, SIZE, options.delay_ms)
             .map_err(|e| err(&gif, e.to_string()))?
             .into_drawing_area();
         for &k in &picked {
             draw(&root, &view, &frames[k]).map_err(|e| err(&gif, e.to_string()))?;
             root.present().map_err(|e| err(&gif, e.to_string()))?;
         }
-    }
+        Ok(())
+    })?;
     let panels = pick(frames.len(), options.strip);
     {
         let (rows, cols) = strip_grid(panels.len());
         let pixels = (SIZE.0 * cols as u32, SIZE.1 * rows as u32);
-        let root = BitMapBackend::new(&strip, pixels).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(&strip, e.to_string()))?;
-        for (area, &k) in root.split_evenly((rows, cols)).iter().zip(&panels) {
-            draw(area, &view, &frames[k]).map_err(|e| err(&strip, e.to_string()))?;
-        }
-        root.present().map_err(|e| err(&strip, e.to_string()))?;
+        write_atomic_with(&strip, |tmp| {
+            let root = BitMapBackend::new(tmp, pixels).into_drawing_area();
+            root.fill(&WHITE).map_err(|e| err(&strip, e.to_string()))?;
+            for (area, &k) in root.split_evenly((rows, cols)).iter().zip(&panels) {
+                draw(area, &view, &frames[k]).map_err(|e| err(&strip, e.to_string()))?;
+            }
+            root.present().map_err(|e| err(&strip, e.to_string()))?;
+            Ok(())
+        })?;
     }
     Ok(Rendered {
         gif,
