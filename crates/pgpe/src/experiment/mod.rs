@@ -178,6 +178,7 @@ impl<E: MakeEnv> ExperimentConfig<E> {
     /// Checks everything that can be checked before running; errors name the field
     /// (`arms[1].strategy.samples`).
     pub fn validate(&self) -> Result<()> {
+        check_name(&self.name)?;
         if self.runs == 0 {
             return Err(Error::invalid("runs", "must be at least 1"));
         }
@@ -207,11 +208,59 @@ impl<E: MakeEnv> ExperimentConfig<E> {
                     format!("duplicate label {:?}", arm.label),
                 ));
             }
+            if let Some(other) = self.arms[..i]
+                .iter()
+                .find(|a| slug(&a.label) == slug(&arm.label))
+            {
+                return Err(Error::invalid(
+                    format!("arms[{i}].label"),
+                    format!(
+                        "{:?} and {:?} have the same file-name form {:?} (their best_*.json \
+                         would overwrite each other)",
+                        other.label,
+                        arm.label,
+                        slug(&arm.label)
+                    ),
+                ));
+            }
             arm.strategy
                 .build(&vec![0.0; dim], &TaskInfo::of(env.as_ref()))
                 .map_err(|e| e.in_field(&format!("arms[{i}]")))?;
         }
         Ok(())
+    }
+}
+
+/// The file-name form of an arm label: lower case ASCII letters and digits, every run of
+/// other characters as one `-`, none at either end (`"PGPE (SyS)"` → `pgpe-sys`); `arm`
+/// when nothing is left.
+pub fn slug(label: &str) -> String {
+    let mut s = String::new();
+    for c in label.chars() {
+        if c.is_ascii_alphanumeric() {
+            s.push(c.to_ascii_lowercase());
+        } else if !s.is_empty() && !s.ends_with('-') {
+            s.push('-');
+        }
+    }
+    while s.ends_with('-') {
+        s.pop();
+    }
+    if s.is_empty() { "arm".into() } else { s }
+}
+
+/// Checks that an experiment's `name` is a plain file name (the default output folder is
+/// `results/NAME`): not empty, no `/` or `\\`, not `.` or `..`.
+fn check_name(name: &str) -> Result<()> {
+    let plain =
+        !name.trim().is_empty() && !name.contains(['/', '\\', '\0']) && name != "." && name != "..";
+    if plain {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            "name",
+            format!("must be a plain file name (no `/`, `\\`, `.` or `..`), got {name:?}"),
+        ))
     }
 }
 
@@ -758,6 +807,36 @@ mod tests {
         let full = run_experiment(&cfg, &()).unwrap();
         let stages = two_stages(&cfg);
         assert_eq!(field_of(&stages, vec![full.runs[0].clone()]), "finished");
+    }
+
+    #[test]
+    fn a_name_must_be_a_plain_file_name_and_labels_distinct_file_names() {
+        let field_of = |cfg: &ExperimentConfig<Quadratic>| match cfg.validate() {
+            Err(Error::InvalidConfig { field, reason }) => format!("{field}: {reason}"),
+            other => panic!("{other:?}"),
+        };
+        for bad in ["", " ", ".", "..", "../up", "a/b", "/abs", "a\\b"] {
+            let cfg = ExperimentConfig {
+                name: bad.into(),
+                ..config()
+            };
+            assert!(field_of(&cfg).starts_with("name: "), "{bad:?}");
+        }
+        for good in ["fig01_cartpole", "sphere, 2 arms", "v1.2 (quick)"] {
+            let cfg = ExperimentConfig {
+                name: good.into(),
+                ..config()
+            };
+            cfg.validate().unwrap();
+        }
+        let mut cfg = config();
+        cfg.arms[0].label = "PGPE (SyS)".into();
+        cfg.arms[1].label = "PGPE SyS".into();
+        let e = field_of(&cfg);
+        assert!(
+            e.starts_with("arms[1].label: ") && e.contains("\"pgpe-sys\""),
+            "{e}"
+        );
     }
 
     #[test]

@@ -7,7 +7,7 @@ use serde::Serialize;
 
 use super::SavedController;
 use crate::Result;
-use crate::experiment::{ExperimentConfig, ExperimentResult, RunResult};
+use crate::experiment::{ExperimentConfig, ExperimentResult, RunResult, slug};
 
 /// The run with the highest finite final mean among `runs` (the last of equals); `None`
 /// when no run has a finite final mean.
@@ -15,24 +15,6 @@ pub fn best_run<'a>(runs: impl IntoIterator<Item = &'a RunResult>) -> Option<&'a
     runs.into_iter()
         .filter(|r| r.history.final_value().is_finite())
         .max_by(|a, b| a.history.final_value().total_cmp(&b.history.final_value()))
-}
-
-/// The file-name form of an arm label: lower case ASCII letters and digits, every run of
-/// other characters as one `-`, none at either end (`"PGPE (SyS)"` → `pgpe-sys`); `arm`
-/// when nothing is left.
-pub fn slug(label: &str) -> String {
-    let mut s = String::new();
-    for c in label.chars() {
-        if c.is_ascii_alphanumeric() {
-            s.push(c.to_ascii_lowercase());
-        } else if !s.is_empty() && !s.ends_with('-') {
-            s.push('-');
-        }
-    }
-    while s.ends_with('-') {
-        s.pop();
-    }
-    if s.is_empty() { "arm".into() } else { s }
 }
 
 /// The file name of the best controller of the arm labelled `label`: `best_<slug>.json`.

@@ -49,8 +49,9 @@ use serde::Serialize;
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
 
+pub use crate::experiment::slug;
 pub use atomic::{temp_path, write_atomic, write_atomic_with};
-pub use best::{best_file_name, best_run, save_best_runs, slug};
+pub use best::{best_file_name, best_run, save_best_runs};
 pub use complete::Gap;
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use folder::{FolderRun, Start, log_path, run_in_folder};
