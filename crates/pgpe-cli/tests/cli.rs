@@ -45,8 +45,14 @@ fn smoke_experiment_writes_every_output() {
         (&"PGPE (no SyS)".into(), &3.into())
     );
 
-    // without --quiet the same run prints the table and the arms paired by run
-    let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap()]);
+    // the same run again is refused (it would replace the saved runs) …
+    let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_bad(
+        &o,
+        "holds 6 saved runs: finish them with --resume or replace them with --force",
+    );
+    // … and with --force, without --quiet, prints the table and the arms paired by run
+    let o = pgpe(&["run", &smoke(), "--out", out.to_str().unwrap(), "--force"]);
     let printed = ok(&o);
     for line in [
         "PGPE (SyS) against each arm, run by run",

@@ -173,7 +173,10 @@ fn a_new_run_clears_the_runs_of_an_old_one() {
     let dir = tmp.path().join("d");
     ok(&run_smoke(&dir, &["--runs", "4", "--episodes", "40"]));
     assert!(dir.join("runs/a1-r3.json").is_file());
-    ok(&run_smoke(&dir, &[]));
+    // forgetting --resume deletes nothing
+    assert_bad(&run_smoke(&dir, &[]), "--force");
+    assert!(dir.join("runs/a1-r3.json").is_file());
+    ok(&run_smoke(&dir, &["--force"]));
     assert!(
         !dir.join("runs/a1-r3.json").exists(),
         "a stale run file is left"

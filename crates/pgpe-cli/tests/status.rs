@@ -112,7 +112,7 @@ fn a_folder_being_written_is_reported_and_not_written_twice() {
         "{out}"
     );
     let lock_path = dir.join("runs/.lock").display().to_string();
-    for extra in [&["--resume"][..], &[]] {
+    for extra in [&["--resume"][..], &["--force"]] {
         let o = run_smoke(&dir, extra);
         assert_bad(&o, &lock_path);
         assert!(

@@ -42,8 +42,12 @@ pub struct RunArgs {
     /// and play only the missing ones (the file and overrides must give the same
     /// experiment). The outputs equal those of one uninterrupted run; the progress bar
     /// counts the missing runs.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     resume: bool,
+    /// Replace the runs an earlier experiment saved in the --out DIR (without it, a
+    /// folder holding saved runs is refused, so that they are never lost by accident).
+    #[arg(long)]
+    force: bool,
     /// Write a per-generation log (JSON lines: arm, run, stage, generation, episodes,
     /// mean and best return, mean σ, centre norm, seconds) to FILE; overrides the file's
     /// `log` (which lies inside the output folder when relative).
@@ -81,10 +85,10 @@ pub fn run(args: RunArgs) -> Result<()> {
 }
 
 fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
-    let start = if args.resume {
-        Start::Resume
-    } else {
-        Start::Fresh
+    let start = match (args.resume, args.force) {
+        (true, _) => Start::Resume,
+        (false, true) => Start::Replace,
+        (false, false) => Start::Fresh,
     };
     let bar = Bar::runs(args.quiet);
     let clock = std::time::Instant::now();
@@ -97,7 +101,7 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
         Err(e) => {
             let context = match start {
                 Start::Resume => "--resume".to_string(),
-                Start::Fresh => format!("--out {}", out.display()),
+                Start::Fresh | Start::Replace => format!("--out {}", out.display()),
             };
             return Err(e).context(context);
         }

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{RunStore, complete, save_best_runs, write_experiment};
+use super::{RunStore, complete, save_best_runs, saved_runs, write_experiment};
 use crate::env::MakeEnv;
 use crate::experiment::{ExperimentConfig, ExperimentResult, resume_experiment};
 use crate::observe::{JsonLog, Observer, RunDone};
@@ -23,8 +23,11 @@ use crate::{Error, Result};
 /// What [`run_in_folder`] does with what the folder holds.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Start {
-    /// A new experiment: the runs an older one saved in `runs/` are removed first.
+    /// A new experiment into a folder that holds no saved runs (else an error: the runs
+    /// are kept, so that forgetting `--resume` never deletes them).
     Fresh,
+    /// A new experiment: the runs an older one saved in `runs/` are removed first.
+    Replace,
     /// Finish an interrupted experiment: keep the runs in `runs/` (its
     /// `experiment.json` must describe the same experiment) and play the missing ones.
     Resume,
@@ -69,7 +72,16 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
     };
     let (store, finished) = match start {
         Start::Resume => RunStore::open(out, cfg)?,
-        Start::Fresh => {
+        Start::Fresh | Start::Replace => {
+            let saved = saved_runs(out)?;
+            if start == Start::Fresh && saved > 0 {
+                let why = format!(
+                    "holds {saved} saved runs: finish them with --resume or replace them \
+                     with --force"
+                );
+                let e = std::io::Error::new(std::io::ErrorKind::AlreadyExists, why);
+                return Err(Error::io(out.join(super::RUNS_DIR), e));
+            }
             std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
             (RunStore::create(out, cfg)?, Vec::new())
         }
@@ -204,10 +216,15 @@ mod tests {
         assert_eq!(again.resumed, 4);
         assert_eq!(std::fs::read_to_string(&mark).unwrap(), text);
         assert_eq!(complete::check(dir.path(), &pairs), None);
-        // a failed experiment is not marked
+        // a new experiment into a folder with saved runs is refused and keeps them …
         let mut failing = config(NanAfter::new(2, 37));
         failing.log = None;
-        run_in_folder(dir.path(), &failing, Start::Fresh, &()).unwrap_err();
+        let err = run_in_folder(dir.path(), &failing, Start::Fresh, &()).unwrap_err();
+        assert!(err.to_string().contains("holds 4 saved runs"), "{err}");
+        assert_eq!(saved_runs(dir.path()).unwrap(), 4);
+        assert!(mark.exists());
+        // … unless it replaces them; and a failed experiment is not marked
+        run_in_folder(dir.path(), &failing, Start::Replace, &()).unwrap_err();
         assert!(!mark.exists());
     }
 

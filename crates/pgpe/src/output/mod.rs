@@ -62,7 +62,7 @@ pub use saved::SavedController;
 pub use status::{PACE_RUNS, PARTIAL_DIR, State, Status, Stint, status, status_at, write_partial};
 pub use store::{
     COMPLETE_JSON, EXPERIMENT_JSON, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore, Writer,
-    run_file_name,
+    run_file_name, saved_runs,
 };
 
 /// File name of the aggregated curves.

@@ -294,6 +294,25 @@ pub fn run_file_name(arm: usize, run: usize) -> String {
     format!("a{arm}-r{run}.json")
 }
 
+/// How many run files (`a{arm}-r{run}.json`) `out/runs/` holds (0 when it does not exist).
+///
+/// Errors: [`Error::Io`] naming the folder when it cannot be read.
+pub fn saved_runs(out: &Path) -> Result<usize> {
+    let dir = out.join(RUNS_DIR);
+    if !dir.is_dir() {
+        return Ok(0);
+    }
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
+        let name = entry.map_err(|e| Error::io(&dir, e))?.file_name();
+        let name = name.to_string_lossy();
+        if temp_target(&name).is_none() && is_store_file(&name) && name.starts_with('a') {
+            n += 1;
+        }
+    }
+    Ok(n)
+}
+
 /// `dir/a{arm}-r{run}.json`.
 fn run_path(dir: &Path, arm: usize, run: usize) -> PathBuf {
     dir.join(run_file_name(arm, run))
