@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{RunStore, complete, save_best_runs, saved_runs, write_experiment};
+use super::{RunStore, best_file_name, complete, save_best_runs, saved_runs, write_experiment};
 use crate::env::MakeEnv;
 use crate::experiment::{ExperimentConfig, ExperimentResult, resume_experiment};
 use crate::observe::{JsonLog, Observer, RunDone};
@@ -83,7 +83,11 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
                 return Err(Error::io(out.join(super::RUNS_DIR), e));
             }
             std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-            (RunStore::create(out, cfg)?, Vec::new())
+            let store = RunStore::create(out, cfg)?;
+            if start == Start::Replace {
+                remove_stale_best_files(out, cfg)?;
+            }
+            (store, Vec::new())
         }
     };
     let resumed = finished.len();
@@ -121,6 +125,23 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
             })
         }
     }
+}
+
+/// Removes the `best_*.json` files in `out` that no arm of `cfg` writes (those of the
+/// experiment a `--force` replaces).
+fn remove_stale_best_files<E>(out: &Path, cfg: &ExperimentConfig<E>) -> Result<()> {
+    let ours: Vec<String> = cfg.arms.iter().map(|a| best_file_name(&a.label)).collect();
+    for entry in std::fs::read_dir(out).map_err(|e| Error::io(out, e))? {
+        let path = entry.map_err(|e| Error::io(out, e))?.path();
+        let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
+            continue;
+        };
+        let best = name.starts_with("best_") && name.ends_with(".json");
+        if best && path.is_file() && !ours.iter().any(|o| o == name) {
+            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
+        }
+    }
+    Ok(())
 }
 
 /// A store keeps every run as it finishes.
@@ -224,8 +245,13 @@ mod tests {
         assert_eq!(saved_runs(dir.path()).unwrap(), 4);
         assert!(mark.exists());
         // … unless it replaces them; and a failed experiment is not marked
+        std::fs::write(dir.path().join("best_gone.json"), "{}").unwrap();
+        std::fs::write(dir.path().join("notes.json"), "{}").unwrap();
         run_in_folder(dir.path(), &failing, Start::Replace, &()).unwrap_err();
         assert!(!mark.exists());
+        // the best files of arms it does not have are gone, other files stay
+        assert!(!dir.path().join("best_gone.json").exists());
+        assert!(dir.path().join("notes.json").exists());
     }
 
     #[test]
