@@ -95,8 +95,10 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
     let done = super::with_threads(args.threads, || run_in_folder(out, cfg, start, &bar))?;
     bar.finish();
     let done = match done {
-        Err(e @ pgpe::Error::Stopped { .. }) => {
-            return Err(e).context(args.file.display().to_string());
+        Err(pgpe::Error::Stopped { dir, source }) => {
+            let file = args.file.display();
+            let kept = format!("{file} (finished runs kept in {})", dir.display());
+            return Err(anyhow::Error::new(*source).context(kept));
         }
         Err(e) => {
             let context = match start {
