@@ -246,6 +246,24 @@ impl Worker {
         noise: Option<&ActionNoise>,
         score: &mut [f64],
     ) -> f64 {
+        self.episode(params, seed, noise, score).ret
+    }
+
+    /// The episode of `seed` played by `params` without exploration, and the metrics the
+    /// environment reports of it.
+    pub(crate) fn play_fresh(&mut self, params: &[f64], seed: u64) -> (Episode, Vec<Metric>) {
+        let episode = self.episode(params, seed, None, &mut []);
+        (episode, self.env.episode_metrics())
+    }
+
+    /// The one call of [`rollout`] of a worker.
+    fn episode(
+        &mut self,
+        params: &[f64],
+        seed: u64,
+        noise: Option<&ActionNoise>,
+        score: &mut [f64],
+    ) -> Episode {
         let (env, policy) = (self.env.as_mut(), self.policy.as_mut());
         let explore = noise.map(|noise| Explore { noise, score });
         rollout(
@@ -257,15 +275,6 @@ impl Worker {
             &mut self.scratch,
             |_| (),
         )
-        .ret
-    }
-
-    /// The episode of `seed` played by `params` without exploration, and the metrics the
-    /// environment reports of it.
-    pub(crate) fn play_fresh(&mut self, params: &[f64], seed: u64) -> (Episode, Vec<Metric>) {
-        let (env, policy) = (self.env.as_mut(), self.policy.as_mut());
-        let episode = rollout(env, policy, params, seed, None, &mut self.scratch, |_| ());
-        (episode, self.env.episode_metrics())
     }
 }
 

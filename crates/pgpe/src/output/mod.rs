@@ -121,6 +121,16 @@ pub(crate) mod tests {
     use crate::rng::{Stream, derive_seed};
     use crate::strategy::StrategyConfig;
 
+    /// The file names in `dir`, sorted.
+    pub(crate) fn names(dir: &Path) -> Vec<String> {
+        let mut names: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        names
+    }
+
     /// A hand-made result: arms `"a"` and `"b, \"quoted\""`, two runs each, 3 grid points.
     pub(crate) fn sample() -> (ExperimentConfig<String>, ExperimentResult) {
         let labels = vec!["a".to_string(), "b, \"quoted\"".to_string()];

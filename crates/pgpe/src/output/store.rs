@@ -443,17 +443,7 @@ fn describe(v: Option<&Value>) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::output::tests::sample;
-
-    /// The file names in `dir`, sorted.
-    fn names(dir: &Path) -> Vec<String> {
-        let mut names: Vec<String> = std::fs::read_dir(dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-            .collect();
-        names.sort();
-        names
-    }
+    use crate::output::tests::{names, sample};
 
     /// (field, stored, requested) of a [`Error::ConfigMismatch`]; panics on another error.
     fn mismatch(e: Error) -> (String, String, String) {
