@@ -374,4 +374,157 @@ mod tests {
         let cfg = train(&["env.kind=ship"], 2010, 100).unwrap();
         assert_eq!(pgpe::env::MakeEnv::label(&cfg.env), "ship");
     }
+
+    /// Bounded-time fuzzing of the two loaders a user feeds by hand: experiment files
+    /// (the paper's and the smoke experiment, with fields set to edge values, lines
+    /// dropped or the text cut anywhere) and saved controllers (bytes replaced or the text
+    /// cut). Whatever parses is validated; nothing may panic.
+    mod fuzz {
+        use super::*;
+        use pgpe::output::SavedController;
+        use proptest::prelude::*;
+
+        const FILES: [&str; 4] = [
+            include_str!("../../../experiments/smoke.toml"),
+            include_str!("../../../experiments/fig08_ship_table1.toml"),
+            include_str!("../../../experiments/grasp_curriculum_quick.toml"),
+            include_str!("../../../experiments/fig02_flexcube_quick.toml"),
+        ];
+        const SAVED: &str = include_str!("../../pgpe-envs/tests/data/grasp_phase1.json");
+
+        /// Where an edit goes: a top-level key, a field of the first strategy, of the
+        /// environment or of the policy.
+        const KEYS: [(&str, &str); 22] = [
+            ("", "runs"),
+            ("", "episodes"),
+            ("", "record_every"),
+            ("", "window"),
+            ("", "seed"),
+            ("", "checkpoint_every"),
+            ("strategy", "samples"),
+            ("strategy", "learning_rate"),
+            ("strategy", "sigma_init"),
+            ("strategy", "sigma_min"),
+            ("strategy", "sigma_max"),
+            ("strategy", "reuse_window"),
+            ("strategy", "max_speed"),
+            ("strategy", "momentum"),
+            ("strategy", "numbers"),
+            ("strategy", "kind"),
+            ("env", "max_steps"),
+            ("env", "kind"),
+            ("env", "phase"),
+            ("policy", "hidden"),
+            ("policy", "kind"),
+            ("strategy", "batch_size"),
+        ];
+        const VALUES: [&str; 18] = [
+            "0",
+            "-1",
+            "1",
+            "3",
+            "0.5",
+            "18446744073709551615",
+            "9223372036854775807",
+            "4294967297",
+            "16777217",
+            "1e308",
+            "-1e308",
+            "nan",
+            "inf",
+            "\"\"",
+            "\"f32\"",
+            "\"es\"",
+            "[]",
+            "{}",
+        ];
+
+        /// `text` with `key = value` set in its place (a new line for a top-level key,
+        /// inside the first `{ … }` of the table's line otherwise).
+        fn edit(text: &str, (table, key): (&str, &str), value: &str) -> String {
+            if table.is_empty() {
+                return format!("{key} = {value}\n{text}");
+            }
+            let marker = format!("{table} = {{");
+            match text.find(&marker) {
+                Some(at) => {
+                    let at = at + marker.len();
+                    format!("{} {key} = {value},{}", &text[..at], &text[at..])
+                }
+                None => text.to_string(),
+            }
+        }
+
+        /// The longest prefix of `text` of at most `n` bytes that ends on a character.
+        fn cut(text: &str, n: usize) -> &str {
+            let mut n = n.min(text.len());
+            while !text.is_char_boundary(n) {
+                n -= 1;
+            }
+            &text[..n]
+        }
+
+        fn load_and_validate(text: &str) {
+            if let Ok((cfg, curriculum)) = parse_experiment(text, Path::new("fuzz.toml")) {
+                let _ = cfg.validate();
+                if let Some(c) = curriculum {
+                    let _ = c.stages(&cfg);
+                }
+            }
+        }
+
+        proptest! {
+            #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+
+            #[test]
+            fn no_experiment_text_panics(
+                file in 0..FILES.len(),
+                edits in proptest::collection::vec((0..KEYS.len(), 0..VALUES.len()), 0..4),
+                drop_line in proptest::option::of(0usize..60),
+                keep in proptest::option::of(0usize..4000),
+            ) {
+                let mut text = FILES[file].to_string();
+                for (k, v) in edits {
+                    text = edit(&text, KEYS[k], VALUES[v]);
+                }
+                if let Some(d) = drop_line {
+                    text = text
+                        .lines()
+                        .enumerate()
+                        .filter(|(i, _)| *i != d)
+                        .map(|(_, l)| format!("{l}\n"))
+                        .collect();
+                }
+                if let Some(n) = keep {
+                    text = cut(&text, n).to_string();
+                }
+                let outcome = std::panic::catch_unwind(|| load_and_validate(&text));
+                prop_assert!(outcome.is_ok(), "panicked on:\n{}", text);
+            }
+
+            #[test]
+            fn no_saved_controller_text_panics(
+                at in 0usize..2000,
+                with in proptest::sample::select(vec![
+                    "", "0", "-", "1e999", "null", "\"NaN\"", "[]", "{}", "\"", "99999999999",
+                ]),
+                keep in proptest::option::of(0usize..2000),
+            ) {
+                let at = cut(SAVED, at).len();
+                let mut text = format!("{}{with}{}", &SAVED[..at], &SAVED[at..]);
+                if let Some(n) = keep {
+                    text = cut(&text, n).to_string();
+                }
+                let dir = tempfile::tempdir().unwrap();
+                let path = dir.path().join("c.json");
+                std::fs::write(&path, &text).unwrap();
+                let outcome = std::panic::catch_unwind(|| {
+                    if let Ok(saved) = SavedController::<EnvConfig>::load(&path) {
+                        let _ = saved.validate();
+                    }
+                });
+                prop_assert!(outcome.is_ok(), "panicked on:\n{}", text);
+            }
+        }
+    }
 }

@@ -189,7 +189,7 @@ fn a_new_run_clears_the_runs_of_an_old_one() {
 }
 
 #[test]
-fn resume_is_refused_for_a_curriculum() {
+fn a_curriculum_without_checkpoints_has_nothing_to_resume() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("g");
     let file = repo_root()
@@ -204,8 +204,7 @@ fn resume_is_refused_for_a_curriculum() {
         "--resume",
         "--quiet",
     ]);
-    assert_bad(&o, "--resume: not supported for a curriculum");
-    assert!(!dir.exists());
+    assert_bad(&o, "no checkpoints to resume from");
 }
 
 #[test]

@@ -38,12 +38,13 @@ use std::time::Instant;
 use pgpe::env::MakeEnv;
 use pgpe::eval::evaluate_fresh;
 use pgpe::experiment::{
-    Curve, ExperimentConfig, ExperimentFailure, ExperimentResult, RunResult, Stage, run_stages,
+    Curve, ExperimentConfig, ExperimentFailure, ExperimentResult, Resume, RunResult, Stage,
+    run_stages,
 };
 use pgpe::observe::{JsonLog, Observer, StageDone};
 use pgpe::output::{
-    CURVES_CSV, CURVES_PNG, CURVES_SVG, SavedController, log_path, plot_curves, save_best_runs,
-    write_atomic, write_curves_csv, write_experiment,
+    CURVES_CSV, CURVES_PNG, CURVES_SVG, CheckpointDir, SavedController, Start, log_path,
+    plot_curves, save_best_runs, write_atomic, write_curves_csv, write_experiment,
 };
 use pgpe::policy::PolicySpec;
 use pgpe::train::EpisodeSeeds;
@@ -667,10 +668,18 @@ pub struct CurriculumFailure {
 /// meanwhile (a second writer of the folder fails, naming `.lock`); `observer` sees every
 /// generation, run and phase as well. A failed run stops the curriculum after its phase,
 /// with the phases finished before it.
+///
+/// With `out`, every run keeps checkpoints in `out/checkpoints/` (as `cfg.checkpoint_every`
+/// says, and at the start of each phase), removed when the curriculum finishes;
+/// [`Start::Resume`] goes on from them, inside the phase each run had reached, to the results of an
+/// uninterrupted curriculum (the phases finished before are measured and written again,
+/// to the same files but their wall times); [`Start::Fresh`] refuses a folder that holds
+/// checkpoints, [`Start::Replace`] removes them.
 pub fn run_curriculum(
     cfg: &ExperimentConfig<EnvConfig>,
     curriculum: &CurriculumConfig,
     out: Option<&Path>,
+    start: Start,
     observer: &dyn Observer,
 ) -> std::result::Result<CurriculumResult, Box<CurriculumFailure>> {
     let fail = |error, result| {
@@ -699,14 +708,38 @@ pub fn run_curriculum(
         .map(|path| JsonLog::create(&path, cfg.labels()))
         .transpose()
         .map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
+    let (checkpoints, saved) = match out {
+        Some(out) => {
+            let every = cfg.checkpoint_every.unwrap_or_default();
+            let identity = identity(cfg, curriculum);
+            let opened = match start {
+                Start::Resume => CheckpointDir::open(out, every, &identity),
+                Start::Fresh => {
+                    CheckpointDir::create_new(out, every, &identity).map(|d| (d, Vec::new()))
+                }
+                Start::Replace => {
+                    CheckpointDir::create(out, every, &identity).map(|d| (d, Vec::new()))
+                }
+            };
+            let (dir, saved) =
+                opened.map_err(|e| fail(e, CurriculumResult::new(cfg, curriculum)))?;
+            (Some(dir), saved)
+        }
+        None => (None, Vec::new()),
+    };
+    let resume = Resume {
+        finished: Vec::new(),
+        checkpoints: saved,
+    };
+    let watch = (&report, (&checkpoints, observer));
     let outcome = match &log {
-        Some(log) => run_stages(cfg, &stages, Vec::new(), &(&report, (log, observer))),
-        None => run_stages(cfg, &stages, Vec::new(), &(&report, observer)),
+        Some(log) => run_stages(cfg, &stages, resume, &(log, &watch)),
+        None => run_stages(cfg, &stages, resume, &watch),
     };
     let result = report.into_result();
     let logged = log.map(JsonLog::finish).transpose();
     match outcome {
-        Ok(_) => match logged {
+        Ok(_) => match logged.and_then(|_| checkpoints.map(CheckpointDir::finish).transpose()) {
             Ok(_) => Ok(result),
             Err(e) => Err(fail(e, result)),
         },
@@ -719,6 +752,17 @@ pub fn run_curriculum(
             }))
         }
     }
+}
+
+/// What a curriculum's checkpoints belong to: the experiment (without `log` and
+/// `checkpoint_every`, which a resume may change) and the curriculum, as JSON.
+fn identity(cfg: &ExperimentConfig<EnvConfig>, curriculum: &CurriculumConfig) -> String {
+    let cfg = ExperimentConfig {
+        log: None,
+        checkpoint_every: None,
+        ..cfg.clone()
+    };
+    serde_json::to_string_pretty(&(cfg, curriculum)).unwrap_or_default() + "\n"
 }
 
 /// The episode budget of `cfg` under `curriculum` over all arms, runs and phases (the
@@ -791,7 +835,8 @@ mod tests {
         let mut zero_runs = grasp();
         zero_runs.runs = 0;
         assert_eq!(field(two_phases().stages(&zero_runs).unwrap_err()), "runs");
-        let failure = run_curriculum(&cartpole, &two_phases(), None, &()).unwrap_err();
+        let failure =
+            run_curriculum(&cartpole, &two_phases(), None, Start::Fresh, &()).unwrap_err();
         assert_eq!(field(failure.error), "curriculum");
     }
 
@@ -826,7 +871,7 @@ mod tests {
                 .unwrap();
             let progress = Progress::new(|_| ());
             let r = pool
-                .install(|| run_curriculum(&cfg, &c, None, &progress))
+                .install(|| run_curriculum(&cfg, &c, None, Start::Fresh, &progress))
                 .unwrap();
             (r, progress.episodes())
         };
@@ -864,7 +909,7 @@ mod tests {
     #[test]
     fn combined_curves_table_and_files() {
         let cfg = grasp();
-        let result = run_curriculum(&cfg, &two_phases(), None, &()).unwrap();
+        let result = run_curriculum(&cfg, &two_phases(), None, Start::Fresh, &()).unwrap();
         let [c] = &result.combined_curves()[..] else {
             panic!("one arm")
         };
@@ -894,7 +939,8 @@ mod tests {
             assert!(p.final_mean.is_some());
         }
         let dir = tempfile::tempdir().unwrap();
-        let written = run_curriculum(&cfg, &two_phases(), Some(dir.path()), &()).unwrap();
+        let written =
+            run_curriculum(&cfg, &two_phases(), Some(dir.path()), Start::Fresh, &()).unwrap();
         assert_eq!(written.phases.len(), 2);
         for f in [SUCCESS_MD, SUCCESS_JSON, CURVES_CSV, CURVES_SVG, CURVES_PNG] {
             assert!(dir.path().join(f).is_file(), "{f}");
@@ -931,5 +977,65 @@ mod tests {
         let mut partial = result.clone();
         partial.phases.pop();
         assert!(partial.success_markdown().contains("1 of 2 phases"));
+    }
+
+    use std::sync::atomic::Ordering;
+
+    /// Stops run 1 at its n-th checkpoint, as a kill would.
+    struct KillAt(usize, std::sync::atomic::AtomicUsize);
+
+    impl Observer for KillAt {
+        fn on_checkpoint(&self, c: &pgpe::checkpoint::Checkpoint) -> Result<()> {
+            let seen = self
+                .1
+                .fetch_add(usize::from(c.run.index == 1), Ordering::Relaxed);
+            if c.run.index == 1 && seen + 1 == self.0 {
+                return Err(Error::invalid("kill", "stopped here"));
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_killed_curriculum_resumes_inside_its_phase_to_the_same_results() {
+        use pgpe::checkpoint::CheckpointEvery;
+        let cfg = ExperimentConfig {
+            checkpoint_every: Some(CheckpointEvery::Generations(1)),
+            ..grasp()
+        };
+        let c = two_phases();
+        let whole = tempfile::tempdir().unwrap();
+        let reference = run_curriculum(&cfg, &c, Some(whole.path()), Start::Fresh, &()).unwrap();
+        // finished: no checkpoints are left
+        assert!(!whole.path().join(pgpe::output::CHECKPOINTS_DIR).exists());
+        // run 1 killed in phase 1 (its 2nd checkpoint) and in phase 2 (its 6th: the 4th
+        // was phase 1's end, the start of phase 2)
+        // (kill point, episodes the resume plays: 2 per generation of 4 per phase):
+        // at 2, run 1 plays 2 generations of phase 1, both runs all of phase 2; at 6, run 0
+        // plays the generation after its last checkpoint in phase 2, run 1 two
+        for (n, episodes) in [(2, 2 * (2 + 4 + 4)), (6, 2 * (1 + 2))] {
+            let dir = tempfile::tempdir().unwrap();
+            let kill = KillAt(n, 0.into());
+            let failed = run_curriculum(&cfg, &c, Some(dir.path()), Start::Fresh, &kill);
+            let failed = failed.unwrap_err();
+            assert_eq!(failed.stage, usize::from(n > 4), "kill at {n}");
+            // forgetting --resume keeps the checkpoints
+            let fresh = run_curriculum(&cfg, &c, Some(dir.path()), Start::Fresh, &());
+            assert!(fresh.unwrap_err().error.to_string().contains("checkpoints"));
+            let played = Progress::new(|_| {});
+            let resumed =
+                run_curriculum(&cfg, &c, Some(dir.path()), Start::Resume, &played).unwrap();
+            assert_eq!(played.episodes(), episodes, "kill at {n}");
+            for (a, b) in resumed.phases.iter().zip(&reference.phases) {
+                assert_eq!(
+                    (&a.result, &a.success, &a.held),
+                    (&b.result, &b.success, &b.held)
+                );
+            }
+            for f in ["phase1/curves.csv", "phase2/runs.csv", "curves.csv"] {
+                let read = |d: &Path| std::fs::read(d.join(f)).unwrap();
+                assert!(read(dir.path()) == read(whole.path()), "{f} after kill {n}");
+            }
+        }
     }
 }

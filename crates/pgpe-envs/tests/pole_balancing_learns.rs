@@ -19,6 +19,7 @@ fn both_columns_of_algorithm_1_learn_to_balance() {
         policy: PolicySpec::default(),
         arms: pgpe::testing::sys_and_no_sys(),
         log: None,
+        checkpoint_every: None,
     };
     let result = run_experiment(&cfg, &()).unwrap();
     for curve in &result.curves {

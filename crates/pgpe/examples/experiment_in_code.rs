@@ -71,6 +71,7 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
         ],
         // `log = "FILE"` in an experiment file: `pgpe run` writes this log itself
         log: None,
+        checkpoint_every: None,
     };
 
     // 1. Run it, with a per-generation JSON log as observer (one line per generation).

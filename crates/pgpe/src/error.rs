@@ -49,6 +49,20 @@ pub enum Error {
         /// The offending value.
         value: f64,
     },
+    /// The strategy diverged: its centre or σ is NaN or infinite after an update (step
+    /// sizes too large for the task, usually).
+    #[error(
+        "diverged in run {run}, generation {generation}: the {what} is no longer finite \
+         (lower the step sizes)"
+    )]
+    Diverged {
+        /// The run (0-based).
+        run: usize,
+        /// The generation (0-based, within the stage) whose update diverged.
+        generation: u64,
+        /// What is no longer finite: `"centre"` or `"σ"`.
+        what: &'static str,
+    },
     /// An episode return (or reward) was NaN or infinite.
     #[error("non-finite episode return {value} in run {run}, episode {episode}")]
     NonFinite {

@@ -44,6 +44,7 @@
 //! ```
 
 pub mod bench;
+pub mod checkpoint;
 pub mod env;
 pub mod error;
 pub mod eval;
@@ -55,12 +56,16 @@ pub mod output;
 pub mod policy;
 pub mod population;
 pub mod rng;
+pub mod run;
 mod serde_float;
 pub mod strategy;
 pub mod testing;
 pub mod train;
 
 pub use error::{Error, Result};
+
+/// The tool version recorded in the files it writes (run files, checkpoints).
+pub const TOOL: &str = concat!("pgpe ", env!("CARGO_PKG_VERSION"));
 
 /// The README's Rust snippets, compiled and run as doctests (`cargo test -p pgpe --doc`).
 #[cfg(doctest)]

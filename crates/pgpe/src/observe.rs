@@ -2,7 +2,7 @@
 //!
 //! One [`Observer`] watches everything the library runs: a single [`train`](crate::train)
 //! call, an experiment of arms × runs ([`crate::experiment`]) and a staged experiment (one
-//! strategy carried through several environments, the grasping curriculum). Its four
+//! strategy carried through several environments, the grasping curriculum). Its five
 //! events, each a method with a no-op default:
 //!
 //! | event | when | what it carries |
@@ -11,6 +11,7 @@
 //! | [`on_run`](Observer::on_run) | a run finished a stage | [`RunDone`]: the run's history, runs done so far |
 //! | [`on_stage`](Observer::on_stage) | every run finished a stage (or failed) | [`StageDone`]: the stage's aggregated result |
 //! | [`on_experiment`](Observer::on_experiment) | everything finished (or failed) | [`ExperimentDone`]: every stage's result |
+//! | [`on_checkpoint`](Observer::on_checkpoint) | between two generations, as often as [`checkpoint_every`](Observer::checkpoint_every) asks | [`Checkpoint`]: the run's complete state |
 //!
 //! Runs play in parallel, so the methods take `&self` and observers are `Sync` (counters
 //! in atomics, files behind a mutex); events of different runs arrive in any order, the
@@ -20,7 +21,7 @@
 //! starts (an invalid configuration) sends no event.
 //!
 //! `()` is the no-op observer; a pair `(a, b)` is both, in order; a reference observes as
-//! what it refers to. [`Progress`] counts episodes for a progress bar, [`JsonLog`] writes
+//! what it refers to, an `Option` as its observer or nothing. [`Progress`] counts episodes for a progress bar, [`JsonLog`] writes
 //! one JSON line per generation.
 
 use std::io::Write;
@@ -30,6 +31,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::Serialize;
 
+use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::experiment::{ExperimentResult, RunResult};
 use crate::strategy::StrategyStats;
 use crate::{Error, Result};
@@ -114,6 +116,16 @@ pub trait Observer: Sync {
     }
     /// When the experiment is over.
     fn on_experiment(&self, _done: &ExperimentDone<'_>) {}
+    /// How often a run should hand this observer a checkpoint (default: never).
+    fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+        None
+    }
+    /// A run's checkpoint, between two of its generations, when
+    /// [`checkpoint_every`](Observer::checkpoint_every) says one is due, on the thread that
+    /// plays the run (keep it here: an error stops the run).
+    fn on_checkpoint(&self, _checkpoint: &Checkpoint) -> Result<()> {
+        Ok(())
+    }
 }
 
 impl Observer for () {}
@@ -130,6 +142,39 @@ impl<T: Observer + ?Sized> Observer for &T {
     }
     fn on_experiment(&self, done: &ExperimentDone<'_>) {
         (**self).on_experiment(done)
+    }
+    fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+        (**self).checkpoint_every()
+    }
+    fn on_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
+        (**self).on_checkpoint(checkpoint)
+    }
+}
+
+/// The observer if there is one, else nothing.
+impl<T: Observer> Observer for Option<T> {
+    fn on_generation(&self, record: &GenerationRecord<'_>) {
+        if let Some(o) = self {
+            o.on_generation(record)
+        }
+    }
+    fn on_run(&self, done: &RunDone<'_>) -> Result<()> {
+        self.as_ref().map_or(Ok(()), |o| o.on_run(done))
+    }
+    fn on_stage(&self, done: &StageDone<'_>) -> Result<()> {
+        self.as_ref().map_or(Ok(()), |o| o.on_stage(done))
+    }
+    fn on_experiment(&self, done: &ExperimentDone<'_>) {
+        if let Some(o) = self {
+            o.on_experiment(done)
+        }
+    }
+    fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+        self.as_ref().and_then(|o| o.checkpoint_every())
+    }
+    fn on_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
+        self.as_ref()
+            .map_or(Ok(()), |o| o.on_checkpoint(checkpoint))
     }
 }
 
@@ -153,6 +198,15 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
     fn on_experiment(&self, done: &ExperimentDone<'_>) {
         self.0.on_experiment(done);
         self.1.on_experiment(done);
+    }
+    /// The first's, else the second's.
+    fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+        self.0.checkpoint_every().or(self.1.checkpoint_every())
+    }
+    fn on_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
+        let a = self.0.on_checkpoint(checkpoint);
+        let b = self.1.on_checkpoint(checkpoint);
+        a.and(b)
     }
 }
 

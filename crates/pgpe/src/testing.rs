@@ -2,7 +2,9 @@
 //!
 //! * [`Quadratic`]: a one-step task with return −‖a − target‖²; with the default linear
 //!   policy (no bias) and its constant observation 1, the action equals θ, so the task is
-//!   the sphere function in parameter space.
+//!   the sphere function in parameter space; [`Quadratic::bounded`] returns
+//!   1/(1 + ‖a − target‖²) instead, finite wherever a is (a diverging centre shows as a
+//!   non-finite centre, not as a non-finite return).
 //! * [`LinearSystem`]: a multi-step regulator x ← x + 0.1·a with reward −‖x‖², random
 //!   start states from the reset seed, for tests that need episodes of many steps (the
 //!   action-noise rollouts of REINFORCE and eNAC).
@@ -21,6 +23,8 @@ use crate::strategy::{PgpeConfig, PgpeSampling, StrategyConfig};
 pub struct Quadratic {
     target: Vec<f64>,
     #[serde(skip)]
+    bounded: bool,
+    #[serde(skip)]
     obs_space: BoxSpace,
     #[serde(skip)]
     act_space: BoxSpace,
@@ -32,8 +36,17 @@ impl Quadratic {
         let dim = target.len();
         Quadratic {
             target,
+            bounded: false,
             obs_space: BoxSpace::uniform(1, 1.0, 1.0),
             act_space: BoxSpace::unbounded(dim),
+        }
+    }
+
+    /// The task with return 1/(1 + ‖action − target‖²).
+    pub fn bounded(target: Vec<f64>) -> Self {
+        Quadratic {
+            bounded: true,
+            ..Quadratic::new(target)
         }
     }
 }
@@ -56,7 +69,7 @@ impl Env for Quadratic {
             .map(|(a, t)| (a - t) * (a - t))
             .sum();
         Transition {
-            reward: -d,
+            reward: if self.bounded { 1.0 / (1.0 + d) } else { -d },
             terminated: true,
             truncated: false,
         }

@@ -46,152 +46,25 @@
 //! is always the last point), the run records the mean return of its last `window`
 //! episodes, taken at the end of the first generation that reaches g.
 
-use serde::{Deserialize, Serialize};
-
 use std::time::Instant;
 
+use crate::checkpoint::{Checkpoint, Progress};
 use crate::env::MakeEnv;
 use crate::eval::Evaluator;
 pub use crate::history::RunHistory;
 use crate::observe::{GenerationRecord, Observer};
 use crate::policy::{ParamInit, PolicySpec};
 use crate::population::Population;
-use crate::rng::{Rng, Stream, derive_seed, rng_from_seed};
-use crate::strategy::{Strategy, StrategyConfig, TaskInfo};
+use crate::rng::{Rng, Stream, derive_seed};
+pub use crate::run::{EpisodeSeeds, MAX_GRID_POINTS, MAX_WINDOW, Run, TrainConfig};
+use crate::strategy::{Strategy, StrategyConfig, StrategyStats, TaskInfo};
 use crate::{Error, Result};
-
-/// The largest `window` (episodes averaged into a curve point): 10⁷.
-pub const MAX_WINDOW: usize = 10_000_000;
-
-/// The most points a run's curve may have (`episodes / record_every`, plus the last
-/// episode): 10⁷.
-pub const MAX_GRID_POINTS: usize = 10_000_000;
-
-/// Budget and recording of one run.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrainConfig {
-    /// Episode budget (default: 4000, the authors' pole-balancing budget).
-    pub episodes: u64,
-    /// Episodes between two curve points (default: 20).
-    pub record_every: u64,
-    /// Episodes averaged into each curve point (default: 50).
-    pub window: usize,
-}
-
-impl Default for TrainConfig {
-    fn default() -> Self {
-        TrainConfig {
-            episodes: 4000,
-            record_every: 20,
-            window: 50,
-        }
-    }
-}
-
-impl TrainConfig {
-    /// Checks the settings; errors name the field.
-    pub fn validate(&self) -> Result<()> {
-        if self.episodes == 0 {
-            return Err(Error::invalid("episodes", "must be at least 1"));
-        }
-        if self.record_every == 0 {
-            return Err(Error::invalid("record_every", "must be at least 1"));
-        }
-        if self.window == 0 {
-            return Err(Error::invalid("window", "must be at least 1"));
-        }
-        if self.window > MAX_WINDOW {
-            return Err(Error::invalid(
-                "window",
-                format!("must be at most {MAX_WINDOW}"),
-            ));
-        }
-        if self.episodes / self.record_every >= MAX_GRID_POINTS as u64 {
-            return Err(Error::invalid(
-                "record_every",
-                format!(
-                    "episodes / record_every must be below {MAX_GRID_POINTS} \
-                     (the curve's grid points); raise record_every or lower episodes"
-                ),
-            ));
-        }
-        Ok(())
-    }
-
-    /// The curve's episode grid.
-    pub fn grid(&self) -> Vec<u64> {
-        let mut g: Vec<u64> = (1..=self.episodes / self.record_every)
-            .map(|k| k * self.record_every)
-            .collect();
-        if g.last() != Some(&self.episodes) {
-            g.push(self.episodes);
-        }
-        g
-    }
-}
-
-/// Which run this is: its arm and index, and the seed every draw of the run derives from
-/// (see the [module docs](self)).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Run {
-    /// The arm of the experiment (0 outside experiments; only reported to observers).
-    pub arm: usize,
-    /// The run index r.
-    pub index: usize,
-    /// The run's seed.
-    pub seed: u64,
-}
-
-impl Run {
-    /// Run `index` with seed `seed`, of arm 0.
-    pub fn new(index: usize, seed: u64) -> Self {
-        Run {
-            arm: 0,
-            index,
-            seed,
-        }
-    }
-
-    /// The generator of the strategy's draws: `derive_seed(seed, Strategy, 0)`.
-    pub fn strategy_rng(&self) -> Rng {
-        rng_from_seed(derive_seed(self.seed, Stream::Strategy, 0))
-    }
-
-    /// μ_init drawn as `init` says, from `derive_seed(seed, Init, 0)`.
-    pub fn init(&self, init: ParamInit, dim: usize) -> Vec<f64> {
-        init.sample(
-            dim,
-            &mut rng_from_seed(derive_seed(self.seed, Stream::Init, 0)),
-        )
-    }
-}
-
-/// How the episodes of a stage are seeded.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum EpisodeSeeds {
-    /// Episode e resets with `derive_seed(run.seed, Episode, e)` (default: a plain run).
-    #[default]
-    Run,
-    /// Episode e resets with `derive_seed(s, Episode, e)`, s = `derive_seed(run.seed,
-    /// Episode, k)`: a stage of its own (the grasping curriculum's phase p uses k = 1000 + p).
-    Stage(u64),
-}
-
-impl EpisodeSeeds {
-    /// The seed the episodes of run `run` derive from (and that its history records).
-    pub fn base(self, run: &Run) -> u64 {
-        match self {
-            EpisodeSeeds::Run => run.seed,
-            EpisodeSeeds::Stage(k) => derive_seed(run.seed, Stream::Episode, k),
-        }
-    }
-}
 
 /// A strategy on its way through a run: the strategy, the generator of its draws and
 /// the run it belongs to. [`train`] moves it on; a staged experiment trains the same
 /// learner once per stage, so every stage continues from the last (centre, σ, baseline,
-/// generator).
+/// generator). A learner read back from a [`Checkpoint`](crate::checkpoint::Checkpoint)
+/// ([`Learner::resume`]) carries the progress its stage had made.
 pub struct Learner {
     /// The strategy.
     pub strategy: Box<dyn Strategy>,
@@ -203,6 +76,12 @@ pub struct Learner {
     pub stage: usize,
     /// How the stage's episodes are seeded (default: from the run's seed).
     pub seeds: EpisodeSeeds,
+    /// The histories of the stages this learner finished (a staged experiment keeps
+    /// them for its checkpoints).
+    pub earlier: Vec<RunHistory>,
+    /// Where the current stage stands when the learner was resumed from a checkpoint
+    /// (`None`: at its start); [`train`] takes it.
+    pub progress: Option<Progress>,
 }
 
 impl Learner {
@@ -214,6 +93,8 @@ impl Learner {
             run,
             stage: 0,
             seeds: EpisodeSeeds::Run,
+            earlier: Vec::new(),
+            progress: None,
         }
     }
 
@@ -234,9 +115,44 @@ impl Learner {
     }
 }
 
+impl Learner {
+    /// The learner's checkpoint at `progress` in its current stage (`None`: at the
+    /// stage's start).
+    pub fn checkpoint(&self, progress: Option<&Progress>) -> Checkpoint {
+        Checkpoint {
+            run: self.run,
+            stage: self.stage,
+            seeds: self.seeds,
+            earlier: self.earlier.clone(),
+            progress: progress.cloned(),
+            strategy: self.strategy.save(),
+            rng: self.rng.clone(),
+        }
+    }
+
+    /// The learner of a checkpoint: [`train`](crate::train::train) continues its stage
+    /// from where the checkpoint was taken.
+    pub fn resume(checkpoint: Checkpoint) -> Self {
+        Learner {
+            strategy: checkpoint.strategy.into_strategy(),
+            rng: checkpoint.rng,
+            run: checkpoint.run,
+            stage: checkpoint.stage,
+            seeds: checkpoint.seeds,
+            earlier: checkpoint.earlier,
+            progress: checkpoint.progress,
+        }
+    }
+}
+
 /// Trains `learner` on `evaluator` for `cfg.episodes` episodes, the episodes seeded as
-/// `learner.seeds` says. A NaN or infinite return stops the run with
-/// [`Error::NonFinite`] naming the run and the episode.
+/// `learner.seeds` says, from the start of the stage or from the progress of a resumed
+/// learner. A NaN or infinite return stops the run with [`Error::NonFinite`] naming the
+/// run and the episode; a centre or σ that is no longer finite after an update (the
+/// strategy diverged) with [`Error::Diverged`] naming the run and the generation.
+/// Between generations it hands the observer a checkpoint whenever the observer's
+/// [`checkpoint_every`](Observer::checkpoint_every) says one is due (never after the last
+/// generation: the finished history supersedes it).
 pub fn train(
     learner: &mut Learner,
     evaluator: &mut dyn Evaluator,
@@ -247,23 +163,31 @@ pub fn train(
     let start = Instant::now();
     let run = learner.run;
     let seed = learner.seeds.base(&run);
-    let strategy = learner.strategy.as_mut();
     let grid = cfg.grid();
-    let mut values = Vec::with_capacity(grid.len());
-    let mut window = vec![0.0; cfg.window];
-    let mut seen: u64 = 0;
-    let mut best = f64::NEG_INFINITY;
+    let mut p = match learner.progress.take() {
+        Some(p) => {
+            if let Some(why) = p.mismatch(cfg) {
+                return Err(Error::invalid("checkpoint", why));
+            }
+            p
+        }
+        None => Progress::start(cfg),
+    };
+    let seconds_before = p.seconds;
+    let every = observer.checkpoint_every();
+    let mut last_checkpoint = Instant::now();
     let mut pop = Population::new();
     let mut seeds = Vec::new();
     let mut returns = Vec::new();
     let mut scores = Vec::new();
-    let mut generation = 0;
-    while seen < cfg.episodes {
+    while p.episodes < cfg.episodes {
+        let strategy = learner.strategy.as_mut();
         strategy.ask(&mut learner.rng, &mut pop);
         let n = pop.len();
         if n == 0 {
             return Err(Error::invalid("strategy", "asked for an empty population"));
         }
+        let seen = p.episodes;
         seeds.clear();
         seeds.extend((0..n as u64).map(|i| derive_seed(seed, Stream::Episode, seen + i)));
         returns.resize(n, 0.0);
@@ -277,65 +201,108 @@ pub fn train(
                     value: r,
                 });
             }
-            window[((seen + i as u64) % cfg.window as u64) as usize] = r;
-            best = best.max(r);
+            p.window[((seen + i as u64) % cfg.window as u64) as usize] = r;
+            p.best_return = p.best_return.max(r);
         }
         strategy.tell_scored(&returns, &scores)?;
-        seen += n as u64;
-        while values.len() < grid.len() && seen >= grid[values.len()] {
+        let stats = strategy.stats();
+        if let Some(what) = diverged(strategy.center(), &stats) {
+            return Err(Error::Diverged {
+                run: run.index,
+                generation: p.generation,
+                what,
+            });
+        }
+        let seen = seen + n as u64;
+        p.episodes = seen;
+        while p.values.len() < grid.len() && seen >= grid[p.values.len()] {
             let k = (seen as usize).min(cfg.window);
             // the last k entries written, in a fixed order: deterministic sums
             let sum: f64 = (0..k)
-                .map(|j| window[((seen - 1 - j as u64) % cfg.window as u64) as usize])
+                .map(|j| p.window[((seen - 1 - j as u64) % cfg.window as u64) as usize])
                 .sum();
-            values.push(sum / k as f64);
+            p.values.push(sum / k as f64);
         }
+        p.seconds = seconds_before + start.elapsed().as_secs_f64();
         observer.on_generation(&GenerationRecord {
             arm: run.arm,
             run: run.index,
             stage: learner.stage,
-            generation,
+            generation: p.generation,
             episodes: seen,
             returns: &returns,
-            best_return: best,
+            best_return: p.best_return,
             center: strategy.center(),
-            stats: strategy.stats(),
-            seconds: start.elapsed().as_secs_f64(),
+            stats,
+            seconds: p.seconds,
         });
-        generation += 1;
+        p.generation += 1;
+        if seen < cfg.episodes
+            && every.is_some_and(|e| e.due(p.generation, last_checkpoint.elapsed()))
+        {
+            observer.on_checkpoint(&learner.checkpoint(Some(&p)))?;
+            last_checkpoint = Instant::now();
+        }
     }
     Ok(RunHistory {
         run: run.index,
         seed,
         grid,
-        values,
-        best_return: best,
-        episodes: seen,
-        final_center: strategy.center().to_vec(),
+        values: p.values,
+        best_return: p.best_return,
+        episodes: p.episodes,
+        final_center: learner.strategy.center().to_vec(),
     })
+}
+
+/// What is no longer finite after an update: `"centre"` or `"σ"`, or `None`.
+fn diverged(center: &[f64], stats: &StrategyStats) -> Option<&'static str> {
+    if !center.iter().all(|x| x.is_finite()) {
+        Some("centre")
+    } else if stats.mean_sigma.is_some_and(|s| !s.is_finite()) {
+        Some("σ")
+    } else {
+        None
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eval::SequentialEvaluator;
+    use crate::strategy::{PgpeConfig, Shaping};
+    use crate::testing::Quadratic;
 
     #[test]
-    fn sizes_beyond_the_maxima_are_rejected_naming_the_field() {
-        assert!(TrainConfig::default().validate().is_ok());
-        let cfg = |episodes, record_every, window| TrainConfig {
-            episodes,
-            record_every,
-            window,
+    fn a_diverging_strategy_stops_the_run_naming_the_run_and_generation() {
+        let env = Quadratic::bounded(vec![1.0, -1.0]);
+        let policy = PolicySpec::default();
+        let strategy = StrategyConfig::Pgpe(PgpeConfig {
+            shaping: Shaping::None,
+            learning_rate: 1e308,
+            sigma_learning_rate: 1e308,
+            ..PgpeConfig::default()
+        });
+        let mut learner =
+            Learner::start(&strategy, ParamInit::Normal, &policy, &env, Run::new(3, 1)).unwrap();
+        let mut evaluator = SequentialEvaluator::new(&env, &policy).unwrap();
+        let cfg = TrainConfig::default();
+        let err = train(&mut learner, &mut evaluator, &cfg, &()).unwrap_err();
+        let text = err.to_string();
+        let Error::Diverged {
+            run,
+            generation,
+            what,
+        } = err
+        else {
+            panic!("{text}")
         };
-        let err = |c: TrainConfig| c.validate().unwrap_err().to_string();
-        assert!(err(cfg(4000, 20, usize::MAX)).contains("window"));
-        assert!(err(cfg(4000, 20, MAX_WINDOW + 1)).contains("window"));
-        assert!(cfg(4000, 20, MAX_WINDOW).validate().is_ok());
-        assert!(err(cfg(u64::MAX, 1, 50)).contains("record_every"));
-        assert!(err(cfg(MAX_GRID_POINTS as u64, 1, 50)).contains("record_every"));
-        let ok = cfg(MAX_GRID_POINTS as u64 - 1, 1, 50);
-        assert!(ok.validate().is_ok());
-        assert!(ok.grid().len() <= MAX_GRID_POINTS);
-        assert!(cfg(u64::MAX, u64::MAX / 2, 50).validate().is_ok());
+        assert_eq!(run, 3);
+        assert!(generation < 10, "{generation}");
+        assert!(["centre", "σ"].contains(&what));
+        assert!(
+            text.starts_with(&format!("diverged in run 3, generation {generation}")),
+            "{text}"
+        );
     }
 }

@@ -20,6 +20,7 @@ fn config() -> ExperimentConfig<Quadratic> {
         policy: PolicySpec::default(),
         arms: sys_and_no_sys(),
         log: None,
+        checkpoint_every: None,
     }
 }
 
@@ -124,6 +125,7 @@ fn a_nan_return_stops_the_run_naming_run_and_episode() {
             strategy: StrategyConfig::default(),
         }],
         log: None,
+        checkpoint_every: None,
     };
     let failure = run_experiment(&cfg, &()).unwrap_err();
     let msg = failure.error.to_string();

@@ -55,6 +55,7 @@ fn config() -> ExperimentConfig<Sphere> {
             })
             .collect(),
         log: None,
+        checkpoint_every: None,
     }
 }
 

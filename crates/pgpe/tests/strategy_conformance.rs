@@ -273,3 +273,55 @@ fn every_pgpe_field_combination_keeps_the_contract() {
         "built {built}, refused {refused}"
     );
 }
+
+/// Keeps every checkpoint a run hands out.
+struct Collect(std::sync::Mutex<Vec<pgpe::checkpoint::Checkpoint>>);
+
+impl pgpe::observe::Observer for Collect {
+    fn checkpoint_every(&self) -> Option<pgpe::checkpoint::CheckpointEvery> {
+        Some(pgpe::checkpoint::CheckpointEvery::Generations(1))
+    }
+    fn on_checkpoint(&self, c: &pgpe::checkpoint::Checkpoint) -> pgpe::Result<()> {
+        self.0.lock().unwrap().push(c.clone());
+        Ok(())
+    }
+}
+
+/// Every strategy, read back from a checkpoint file taken after any generation, ends its
+/// run with the very bits of the uninterrupted run: the same curve, and the same complete
+/// state (settings, distribution, baselines, moments, replay window, generator).
+#[test]
+fn every_strategy_resumes_bitwise_from_any_checkpoint() {
+    use pgpe::checkpoint::{from_text, to_text};
+    let env = Quadratic::new(vec![1.0, -2.0, 0.5, 3.0]);
+    let tc = TrainConfig {
+        episodes: 200,
+        record_every: 20,
+        window: 30,
+    };
+    let text = |h: &RunHistory| serde_json::to_string(h).unwrap();
+    for cfg in variants() {
+        let start = || {
+            let s = cfg.build(&[0.0; 4], &TaskInfo::of(&env)).unwrap();
+            Learner::new(s, Run::new(0, 5))
+        };
+        let mut evaluator = SequentialEvaluator::new(&env, &PolicySpec::default()).unwrap();
+        let collect = Collect(Default::default());
+        let mut whole = start();
+        let reference = train(&mut whole, &mut evaluator, &tc, &collect).unwrap();
+        let end = to_text(&whole.checkpoint(None)).unwrap();
+        let saved = collect.0.into_inner().unwrap();
+        assert!(saved.len() >= 3, "{cfg:?}: {} checkpoints", saved.len());
+        for c in [&saved[0], &saved[saved.len() / 2], &saved[saved.len() - 1]] {
+            let file = to_text(c).unwrap();
+            let back = from_text(std::path::Path::new("c.json"), &file).unwrap();
+            let mut resumed = Learner::resume(back);
+            let h = train(&mut resumed, &mut evaluator, &tc, &()).unwrap();
+            assert_eq!(text(&h), text(&reference), "{cfg:?}");
+            assert!(
+                to_text(&resumed.checkpoint(None)).unwrap() == end,
+                "{cfg:?}"
+            );
+        }
+    }
+}

@@ -4,6 +4,7 @@
 //! file with a `[curriculum]` table, the grasping curriculum
 //! ([`pgpe_envs::curriculum::run_curriculum`], written phase by phase).
 
+use pgpe::checkpoint::CheckpointEvery;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -53,6 +54,15 @@ pub struct RunArgs {
     /// `log` (which lies inside the output folder when relative).
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// When each run saves a checkpoint into DIR/runs/, so that --resume goes on inside
+    /// an interrupted run: "off", every N generations, or every so long ("90s", "5m");
+    /// overrides the file's `checkpoint_every` (default: every 60 s of a run).
+    #[arg(long, value_name = "EVERY", value_parser = parse_every)]
+    checkpoint_every: Option<CheckpointEvery>,
+}
+
+fn parse_every(text: &str) -> std::result::Result<CheckpointEvery, String> {
+    CheckpointEvery::parse(text).map_err(|e| e.to_string())
 }
 
 /// Runs the experiment (or the curriculum) and prints its table.
@@ -67,6 +77,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     if let Some(seed) = args.seed {
         cfg.seed = seed;
+    }
+    if let Some(every) = args.checkpoint_every {
+        cfg.checkpoint_every = Some(every);
     }
     if let Some(log) = &args.log {
         cfg.log =
@@ -84,12 +97,17 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
 }
 
-fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
-    let start = match (args.resume, args.force) {
+/// What `--resume` and `--force` ask for.
+fn start_of(args: &RunArgs) -> Start {
+    match (args.resume, args.force) {
         (true, _) => Start::Resume,
         (false, true) => Start::Replace,
         (false, false) => Start::Fresh,
-    };
+    }
+}
+
+fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
+    let start = start_of(args);
     let bar = Bar::runs(args.quiet);
     let clock = std::time::Instant::now();
     let done = super::with_threads(args.threads, || run_in_folder(out, cfg, start, &bar))?;
@@ -157,9 +175,6 @@ fn curriculum_run(
     out: &Path,
 ) -> Result<()> {
     let file = args.file.display();
-    if args.resume {
-        anyhow::bail!("--resume: not supported for a curriculum ({file} has a [curriculum] table)");
-    }
     c.stages(cfg).with_context(|| file.to_string())?;
     // Fail on an unwritable folder before spending the compute.
     std::fs::create_dir_all(out).with_context(|| format!("--out {}", out.display()))?;
@@ -167,7 +182,7 @@ fn curriculum_run(
     let bar = super::progress_bar(total_episodes(cfg, c), args.quiet, "episodes");
     let progress = Progress::new(|n| bar.set_position(n));
     let outcome = super::with_threads(args.threads, || {
-        run_curriculum(cfg, c, Some(out), &progress)
+        run_curriculum(cfg, c, Some(out), start_of(args), &progress)
     })?;
     bar.finish_and_clear();
     let result = outcome.map_err(|f| {

@@ -34,6 +34,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::env::{Env, MakeEnv};
 use crate::eval::{Evaluator, SequentialEvaluator};
 use crate::history::RunHistory;
@@ -112,6 +113,12 @@ pub struct ExperimentConfig<E> {
     /// or drop it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub log: Option<std::path::PathBuf>,
+    /// When each run of `pgpe run` saves a checkpoint into `runs/`: `"off"`, every N
+    /// generations (an integer) or every so long (`"90s"`, `"5m"`; default: every 60 s of
+    /// the run's wall time, [`CheckpointEvery::default`]). It does not change any result,
+    /// and a resumed experiment may change it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkpoint_every: Option<CheckpointEvery>,
 }
 
 impl<E> ExperimentConfig<E> {
@@ -278,6 +285,26 @@ pub struct ExperimentFailure {
     pub stages: Vec<ExperimentResult>,
 }
 
+/// What an interrupted experiment left to go on from: runs that finished (read back
+/// with [`crate::output::RunStore`]) and checkpoints of runs that had not
+/// ([`crate::checkpoint`]). `Default` is nothing: a fresh start.
+#[derive(Clone, Debug, Default)]
+pub struct Resume {
+    /// Finished runs, in any order (only for an experiment of one stage).
+    pub finished: Vec<RunResult>,
+    /// Checkpoints of unfinished runs, in any order, at most one per run.
+    pub checkpoints: Vec<Checkpoint>,
+}
+
+impl From<Vec<RunResult>> for Resume {
+    fn from(finished: Vec<RunResult>) -> Self {
+        Resume {
+            finished,
+            checkpoints: Vec::new(),
+        }
+    }
+}
+
 /// One stage of a staged experiment ([`run_stages`]): the environment its runs train
 /// on, its budget and how its episodes are seeded. Every run carries one [`Learner`]
 /// through the stages: a stage continues from the state the last one left.
@@ -316,23 +343,24 @@ pub fn run_experiment<E: MakeEnv + Clone>(
     cfg: &ExperimentConfig<E>,
     observer: &dyn Observer,
 ) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
-    resume_experiment(cfg, Vec::new(), observer)
+    resume_experiment(cfg, Resume::default(), observer)
 }
 
-/// [`run_experiment`] for an experiment of which the runs `finished` are already done
-/// (in any order; e.g. read back from disk after an interruption): plays only the
-/// missing (arm, run) pairs and aggregates all of them, so the result is exactly that
-/// of one uninterrupted [`run_experiment`] (runs are independent and seeded by their
-/// index). The observer's counts ([`RunDone`]) count the
-/// missing runs only. A finished run that cannot belong to `cfg` (arm or run out of
-/// range, another seed or curve grid, given twice) is an [`Error::InvalidConfig`] naming
-/// `finished[i]`, before anything runs.
+/// [`run_experiment`] for an experiment of which some runs are already done and others
+/// were checkpointed (`resume`, e.g. read back from disk after an interruption): plays
+/// only the missing (arm, run) pairs, each from its checkpoint if it has one, and
+/// aggregates all of them, so the result is exactly that of one uninterrupted
+/// [`run_experiment`] (runs are independent and seeded by their index). The observer's
+/// counts ([`RunDone`]) count the missing runs only. A finished run or a checkpoint that
+/// cannot belong to `cfg` (arm or run out of range, another seed, curve grid or
+/// strategy, given twice) is an [`Error::InvalidConfig`] naming `finished[i]` or
+/// `checkpoints[i]`, before anything runs.
 pub fn resume_experiment<E: MakeEnv + Clone>(
     cfg: &ExperimentConfig<E>,
-    finished: Vec<RunResult>,
+    resume: impl Into<Resume>,
     observer: &dyn Observer,
 ) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
-    let mut results = run_stages(cfg, &[cfg.stage()], finished, observer)?;
+    let mut results = run_stages(cfg, &[cfg.stage()], resume, observer)?;
     Ok(results.remove(0))
 }
 
@@ -345,14 +373,23 @@ pub fn resume_experiment<E: MakeEnv + Clone>(
 /// failed ends the experiment after the stage, with a failure holding everything
 /// finished. Results are bitwise identical for any thread count.
 ///
-/// `finished` (runs already done, as for [`resume_experiment`]) is allowed only with a
-/// single stage.
+/// `resume` goes on from an interruption as for [`resume_experiment`]; finished runs are
+/// allowed only with a single stage, checkpoints with any: a run checkpointed in stage k
+/// takes the histories of the stages before from its checkpoint and trains on from
+/// there (the hooks of those stages run again on the same results). With more than one
+/// stage, a run that finishes a stage hands the observer a checkpoint at the start of the
+/// next (when the observer asks for checkpoints at all), so a resume never plays a
+/// finished stage again.
 pub fn run_stages<E: MakeEnv + Clone>(
     cfg: &ExperimentConfig<E>,
     stages: &[Stage<E>],
-    finished: Vec<RunResult>,
+    resume: impl Into<Resume>,
     observer: &dyn Observer,
 ) -> std::result::Result<Vec<ExperimentResult>, Box<ExperimentFailure>> {
+    let Resume {
+        finished,
+        checkpoints,
+    } = resume.into();
     let fail = |error| {
         Box::new(ExperimentFailure {
             error,
@@ -381,8 +418,33 @@ pub fn run_stages<E: MakeEnv + Clone>(
         }
         *slot = Some(r);
     }
+    let mut saved: Vec<Option<Checkpoint>> = (0..slots.len()).map(|_| None).collect();
+    let dim = match checkpoints.is_empty() {
+        true => 0,
+        false => cfg
+            .env
+            .make()
+            .and_then(|env| cfg.policy.validate_for(env.as_ref()))
+            .map_err(fail)?,
+    };
+    for (i, c) in checkpoints.into_iter().enumerate() {
+        let field = || format!("checkpoints[{i}]");
+        if let Some(why) = checkpoint_mismatch(cfg, stages, dim, &c) {
+            return Err(fail(Error::invalid(field(), why)));
+        }
+        let job = c.run.arm * cfg.runs + c.run.index;
+        if saved[job].is_some() {
+            let why = format!("run {} of arm {} is given twice", c.run.index, c.run.arm);
+            return Err(fail(Error::invalid(field(), why)));
+        }
+        // a run that finished needs no checkpoint (a kill between the two files)
+        if slots[job].is_none() {
+            saved[job] = Some(c);
+        }
+    }
     let todo = run_major(cfg.arms.len(), cfg.runs, |job| slots[job].is_none());
-    let mut learners: Vec<(usize, Option<Learner>)> = todo.iter().map(|&j| (j, None)).collect();
+    let mut learners: Vec<(usize, Option<Learner>, Option<Checkpoint>)> =
+        todo.iter().map(|&j| (j, None, saved[j].take())).collect();
     let total = todo.len() * stages.len();
     let done = AtomicUsize::new(0);
     let mut results = Vec::with_capacity(stages.len());
@@ -392,9 +454,11 @@ pub fn run_stages<E: MakeEnv + Clone>(
         let outcomes: Vec<(usize, Result<RunResult>, Option<Error>)> = learners
             .iter_mut()
             .par_bridge()
-            .map(|(job, learner)| {
+            .map(|(job, learner, checkpoint)| {
                 let (arm, run) = (*job / cfg.runs, *job % cfg.runs);
-                let played = play_stage(cfg, stage, k, arm, run, learner, observer);
+                let next = stages.get(k + 1).map(|s| s.seeds);
+                let at = Place { k, arm, run, next };
+                let played = play_stage(cfg, stage, at, learner, checkpoint, observer);
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 let outcome = played.map(|history| RunResult { arm, history });
                 let saved = outcome.as_ref().ok().and_then(|r| {
@@ -490,25 +554,113 @@ fn validate_stages<E: MakeEnv>(cfg: &ExperimentConfig<E>, stages: &[Stage<E>]) -
     Ok(())
 }
 
-/// Stage `k` of run `run` of arm `arm`: starts the learner at stage 0, then trains it
-/// on the stage's environment.
-fn play_stage<E: MakeEnv>(
-    cfg: &ExperimentConfig<E>,
-    stage: &Stage<E>,
+/// Where a run is in a staged experiment: stage `k` of run `run` of arm `arm`, and how
+/// the next stage (if any) seeds its episodes.
+#[derive(Clone, Copy)]
+struct Place {
     k: usize,
     arm: usize,
     run: usize,
+    next: Option<EpisodeSeeds>,
+}
+
+/// Stage `at.k` of a run: starts the learner at stage 0 (or from its checkpoint), then
+/// trains it on the stage's environment; a stage a checkpoint has already finished is
+/// its history. Before a next stage, the observer gets the checkpoint of its start.
+fn play_stage<E: MakeEnv>(
+    cfg: &ExperimentConfig<E>,
+    stage: &Stage<E>,
+    at: Place,
     learner: &mut Option<Learner>,
+    checkpoint: &mut Option<Checkpoint>,
     observer: &dyn Observer,
 ) -> Result<RunHistory> {
+    if let Some(c) = checkpoint.as_ref().filter(|c| c.stage > at.k) {
+        return Ok(c.earlier[at.k].clone());
+    }
+    if let Some(c) = checkpoint.take() {
+        *learner = Some(Learner::resume(c));
+    }
     let learner = match learner {
         Some(l) => l,
-        None => learner.insert(cfg.learner(arm, run)?),
+        None => learner.insert(cfg.learner(at.arm, at.run)?),
     };
-    learner.stage = k;
+    learner.stage = at.k;
     learner.seeds = stage.seeds;
     let mut evaluator = SequentialEvaluator::new(&stage.env, &cfg.policy)?;
-    train(learner, &mut evaluator, &stage.train, observer)
+    let history = train(learner, &mut evaluator, &stage.train, observer)?;
+    learner.earlier.push(history.clone());
+    let wants = observer
+        .checkpoint_every()
+        .is_some_and(|e| e != CheckpointEvery::Off);
+    if let Some(seeds) = at.next.filter(|_| wants) {
+        let mut c = learner.checkpoint(None);
+        c.stage = at.k + 1;
+        c.seeds = seeds;
+        observer.on_checkpoint(&c)?;
+    }
+    Ok(history)
+}
+
+/// Why checkpoint `c` cannot belong to `cfg` played through `stages`, or `None`.
+fn checkpoint_mismatch<E: MakeEnv>(
+    cfg: &ExperimentConfig<E>,
+    stages: &[Stage<E>],
+    dim: usize,
+    c: &Checkpoint,
+) -> Option<String> {
+    let (arm, run) = (c.run.arm, c.run.index);
+    if arm >= cfg.arms.len() || run >= cfg.runs {
+        return Some(format!(
+            "holds run {run} of arm {arm}, out of range ({} arms × {} runs)",
+            cfg.arms.len(),
+            cfg.runs
+        ));
+    }
+    if c.run != cfg.run(arm, run) {
+        return Some(format!(
+            "run {run} has seed {}, expected {} (from seed = {})",
+            c.run.seed,
+            cfg.run_seed(run),
+            cfg.seed
+        ));
+    }
+    if c.strategy.config() != cfg.arms[arm].strategy {
+        return Some(format!(
+            "holds a {} strategy with other settings than arm {arm} ({:?})",
+            c.strategy.config().kind(),
+            cfg.arms[arm].label
+        ));
+    }
+    if c.strategy.dim() != dim {
+        return Some(format!(
+            "searches {} parameters, the experiment's controller has {dim}",
+            c.strategy.dim()
+        ));
+    }
+    if c.stage > stages.len() || c.earlier.len() != c.stage {
+        return Some(format!(
+            "stands in stage {} with {} earlier histories ({} stages)",
+            c.stage,
+            c.earlier.len(),
+            stages.len()
+        ));
+    }
+    if let Some(j) = (0..c.stage).find(|&j| {
+        let h = &c.earlier[j];
+        h.grid != stages[j].train.grid() || h.values.len() != h.grid.len() || h.run != run
+    }) {
+        return Some(format!("its history of stage {j} does not fit the stage"));
+    }
+    match (stages.get(c.stage), &c.progress) {
+        (None, None) => None,
+        (None, Some(_)) => Some("holds progress past the last stage".into()),
+        (Some(s), _) if s.seeds != c.seeds => {
+            Some(format!("seeds stage {} otherwise than it does", c.stage))
+        }
+        (Some(s), Some(p)) => p.mismatch(&s.train),
+        (Some(_), None) => None,
+    }
 }
 
 /// The jobs (`arm × runs + run`) with `todo(job)`, in run-major order: run 0 of every
@@ -579,6 +731,7 @@ mod tests {
             policy: PolicySpec::default(),
             arms: crate::testing::sys_and_no_sys(),
             log: None,
+            checkpoint_every: None,
         }
     }
 

@@ -106,7 +106,7 @@ use shaping::{clip_factor, gradient_step};
 pub const PARALLEL_MIN: usize = 1 << 15;
 
 /// How the centre follows the step direction g.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum CenterStep {
     /// μ ← μ + g: the step size lives in the caller's `coef_mu`.
     Plain,
@@ -136,7 +136,7 @@ pub enum CenterStep {
 }
 
 /// How σ follows its coefficients (see the module's equations).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum SigmaStep {
     /// σ ← σ + Σₖ bₖ (ε̃ₖ² − σ²)/σ (PGPE, pgpelib).
     #[default]
@@ -148,7 +148,7 @@ pub enum SigmaStep {
 /// The update rules of an [`Engine`]; `Default` is the peers' benchmark flavour
 /// (pgpelib): ClipUp with α = 0.075, v_max = 0.15, momentum 0.9, no weight decay,
 /// additive σ steps clipped to ±20 %, no bounds on σ.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EngineSettings {
     /// The centre's step.
     pub center: CenterStep,
@@ -159,6 +159,7 @@ pub struct EngineSettings {
     /// Lower bound of every σᵢ (≥ 0; > 0 unless `sigma_max_change` keeps σ positive).
     pub sigma_min: f64,
     /// Upper bound of every σᵢ (`f64::INFINITY`: none).
+    #[serde(with = "crate::serde_float")]
     pub sigma_max: f64,
     /// `Some(c)`, c ∈ [0, 1): each σᵢ changes by at most the fraction c per generation.
     pub sigma_max_change: Option<f64>,
@@ -239,7 +240,7 @@ impl EngineSettings {
 }
 
 /// The engine's state: μ, σ, the optimiser's moments, the pending key, and scratch.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Engine {
     settings: EngineSettings,
     pairs: usize,

@@ -14,9 +14,13 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{RunStore, best_file_name, complete, save_best_runs, saved_runs, write_experiment};
+use super::{
+    RunStore, best_file_name, complete, save_best_runs, saved_checkpoints, saved_runs,
+    write_experiment,
+};
+use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::env::MakeEnv;
-use crate::experiment::{ExperimentConfig, ExperimentResult, resume_experiment};
+use crate::experiment::{ExperimentConfig, ExperimentResult, Resume, resume_experiment};
 use crate::observe::{JsonLog, Observer, RunDone};
 use crate::{Error, Result};
 
@@ -66,19 +70,36 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
 ) -> Result<FolderRun> {
     cfg.validate()?;
     let log = log_path(out, cfg);
+    let every = cfg.checkpoint_every.unwrap_or_default();
+    // neither is part of what a resume compares
     let cfg = &ExperimentConfig {
         log: None,
+        checkpoint_every: None,
         ..cfg.clone()
     };
-    let (store, finished) = match start {
-        Start::Resume => RunStore::open(out, cfg)?,
+    let (store, resume) = match start {
+        Start::Resume => {
+            let (store, finished) = RunStore::open(out, cfg)?;
+            let checkpoints = store.checkpoints()?;
+            (
+                store,
+                Resume {
+                    finished,
+                    checkpoints,
+                },
+            )
+        }
         Start::Fresh | Start::Replace => {
             let saved = saved_runs(out)?;
-            if start == Start::Fresh && saved > 0 {
-                let why = format!(
-                    "holds {saved} saved runs: finish them with --resume or replace them \
-                     with --force"
-                );
+            let checkpoints = saved_checkpoints(out)?;
+            if start == Start::Fresh && saved + checkpoints > 0 {
+                let held = match (saved, checkpoints) {
+                    (n, 0) => format!("{n} saved runs"),
+                    (0, c) => format!("{c} checkpoints"),
+                    (n, c) => format!("{n} saved runs and {c} checkpoints"),
+                };
+                let why =
+                    format!("holds {held}: finish them with --resume or replace them with --force");
                 let e = std::io::Error::new(std::io::ErrorKind::AlreadyExists, why);
                 return Err(Error::io(out.join(super::RUNS_DIR), e));
             }
@@ -87,17 +108,18 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
             if start == Start::Replace {
                 remove_stale_best_files(out, cfg)?;
             }
-            (store, Vec::new())
+            (store, Resume::default())
         }
     };
-    let resumed = finished.len();
+    let store = store.with_checkpoints(every);
+    let resumed = resume.finished.len();
     // a resumed experiment adds to the log of its first part
     let log = log
         .map(|path| JsonLog::open(&path, cfg.labels(), start == Start::Resume))
         .transpose()?;
     let outcome = match &log {
-        Some(log) => resume_experiment(cfg, finished, &(&store, (log, observer))),
-        None => resume_experiment(cfg, finished, &(&store, observer)),
+        Some(log) => resume_experiment(cfg, resume, &(&store, (log, observer))),
+        None => resume_experiment(cfg, resume, &(&store, observer)),
     };
     // the outputs first: a log that cannot be written loses nothing else
     let logged = log.map(JsonLog::finish).transpose();
@@ -144,10 +166,16 @@ fn remove_stale_best_files<E>(out: &Path, cfg: &ExperimentConfig<E>) -> Result<(
     Ok(())
 }
 
-/// A store keeps every run as it finishes.
+/// A store keeps every run as it finishes, and its checkpoints until then.
 impl Observer for RunStore {
     fn on_run(&self, done: &RunDone<'_>) -> Result<()> {
         self.save(done.result)
+    }
+    fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+        RunStore::checkpoint_every(self)
+    }
+    fn on_checkpoint(&self, checkpoint: &Checkpoint) -> Result<()> {
+        self.save_checkpoint(checkpoint)
     }
 }
 
@@ -172,6 +200,7 @@ mod tests {
             policy: PolicySpec::default(),
             arms: sys_and_no_sys(),
             log: Some("log.jsonl".into()),
+            checkpoint_every: None,
         }
     }
 

@@ -229,6 +229,7 @@ mod tests {
             policy: cfg.policy,
             arms: cfg.arms,
             log: None,
+            checkpoint_every: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("summary.json");

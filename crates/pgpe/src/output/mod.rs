@@ -32,10 +32,11 @@
 
 mod atomic;
 mod best;
+mod checkpoints;
 mod complete;
 mod csv;
 mod folder;
-mod hash;
+pub(crate) mod hash;
 mod json;
 #[cfg(feature = "plot")]
 mod plot;
@@ -50,9 +51,11 @@ use serde::Serialize;
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
 
+pub use crate::TOOL;
 pub use crate::experiment::slug;
 pub use atomic::{temp_path, write_atomic, write_atomic_with};
 pub use best::{best_file_name, best_run, save_best_runs};
+pub use checkpoints::{CHECKPOINTS_DIR, CheckpointDir};
 pub use complete::Gap;
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
 pub use folder::{FolderRun, Start, log_path, run_in_folder};
@@ -63,7 +66,8 @@ pub use saved::SavedController;
 pub use status::{PACE_RUNS, PARTIAL_DIR, State, Status, Stint, status, status_at, write_partial};
 pub use store::{
     COMPLETE_JSON, EXPERIMENT_JSON, FolderLock, LOCK_FILE, LOCK_PATIENCE, RUNS_DIR, RunStore,
-    Writer, lock_folder, run_file_name, saved_runs,
+    Writer, checkpoint_file_name, lock_folder, read_checkpoints, run_file_name, saved_checkpoints,
+    saved_runs,
 };
 
 /// File name of the aggregated curves.
@@ -153,6 +157,7 @@ pub(crate) mod tests {
                 })
                 .collect(),
             log: None,
+            checkpoint_every: None,
         };
         let mut runs = Vec::new();
         for arm in 0..2 {

@@ -211,6 +211,7 @@ mod tests {
             policy: PolicySpec::default(),
             arms: vec![],
             log: None,
+            checkpoint_every: None,
         };
         let mut r = RunResult {
             arm: 0,

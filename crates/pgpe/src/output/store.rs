@@ -6,6 +6,7 @@
 //! |---|---|
 //! | `experiment.json` | the resolved config the runs belong to (as `summary.json`'s `config`) |
 //! | `a{arm}-r{run}.json` | one finished run: `{"label", "arm", "run", "history", "tool", "checksum"}`, `history` a [`RunHistory`], `tool` the version that wrote it ([`TOOL`]), `checksum` the FNV-1a of the history's compact JSON, checked when the run is read back (files without one, from older versions, are read unchecked) |
+//! | `checkpoint-a{arm}-r{run}.json` | the latest [checkpoint](crate::checkpoint) of a run that has not finished (removed when its run file is written) |
 //! | `complete.json` | written after the experiment's outputs: they are complete for these run files ([`COMPLETE_JSON`]) |
 //! | `.lock` | `PID START` (the writer's process id, its start in Unix seconds); locked (advisory, released when the process ends), with the folder itself, while a [`RunStore`] writes: deleting `.lock` under a live writer does not admit a second one |
 //!
@@ -33,9 +34,10 @@ use serde_json::Value;
 use super::atomic::temp_target;
 use super::hash::{FNV_START, fnv1a, hex};
 use super::write_atomic;
+use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::experiment::{ExperimentConfig, RunResult};
 use crate::history::RunHistory;
-use crate::{Error, Result};
+use crate::{Error, Result, TOOL};
 
 /// The store's folder inside an output folder.
 pub const RUNS_DIR: &str = "runs";
@@ -64,9 +66,6 @@ struct RunFile {
     checksum: Option<String>,
 }
 
-/// The tool version recorded in every run file.
-pub const TOOL: &str = concat!("pgpe ", env!("CARGO_PKG_VERSION"));
-
 /// The checksum of a run's history: 64-bit FNV-1a of its compact JSON, in hex. A history
 /// read back bit for bit serialises to the same text, so any edit of a value (or of the
 /// curve's length) changes it.
@@ -82,6 +81,8 @@ fn history_checksum(history: &RunHistory) -> String {
 pub struct RunStore {
     dir: PathBuf,
     labels: Vec<String>,
+    /// How often the runs hand their checkpoints to the store (none: never).
+    every: Option<CheckpointEvery>,
     _lock: Arc<Held>,
 }
 
@@ -207,6 +208,7 @@ impl RunStore {
         Ok(RunStore {
             dir,
             labels: cfg.labels(),
+            every: None,
             _lock: lock,
         })
     }
@@ -236,6 +238,7 @@ impl RunStore {
         let store = RunStore {
             dir,
             labels: cfg.labels(),
+            every: None,
             _lock: lock,
         };
         Ok((store, runs))
@@ -333,6 +336,33 @@ impl RunStore {
         Some(Writer { pid, since })
     }
 
+    /// The store with runs checkpointed as `every` says (`checkpoint-a{arm}-r{run}.json`,
+    /// removed when the run's file is written).
+    pub fn with_checkpoints(self, every: CheckpointEvery) -> Self {
+        RunStore {
+            every: Some(every),
+            ..self
+        }
+    }
+
+    /// How often the store wants checkpoints (none: never).
+    pub fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+        self.every
+    }
+
+    /// The checkpoints in the store, in (arm, run) order ([`read_checkpoints`]).
+    pub fn checkpoints(&self) -> Result<Vec<Checkpoint>> {
+        read_checkpoints(&self.dir)
+    }
+
+    /// Writes the checkpoint of a run (atomically, replacing the older one).
+    ///
+    /// Errors: [`Error::Io`] naming the file; as [`crate::checkpoint::to_text`].
+    pub fn save_checkpoint(&self, c: &Checkpoint) -> Result<()> {
+        let path = self.dir.join(checkpoint_file_name(c.run.arm, c.run.index));
+        crate::checkpoint::write(&path, c)
+    }
+
     /// The store's folder (`OUT/runs`).
     pub fn dir(&self) -> &Path {
         &self.dir
@@ -361,8 +391,62 @@ impl RunStore {
             tool: Some(TOOL.to_string()),
         };
         let text = serde_json::to_string_pretty(&file).map_err(|e| Error::io(&path, e.into()))?;
-        write_atomic(&path, text + "\n")
+        write_atomic(&path, text + "\n")?;
+        // the run's file supersedes its checkpoint
+        let checkpoint = self.dir.join(checkpoint_file_name(r.arm, r.history.run));
+        match std::fs::remove_file(&checkpoint) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(&checkpoint, e)),
+            _ => Ok(()),
+        }
     }
+}
+
+/// The start of a checkpoint's file name: `checkpoint-a{arm}-r{run}.json`.
+const CHECKPOINT_PREFIX: &str = "checkpoint-a";
+
+/// The name of the checkpoint file of run `run` of arm `arm` in a store folder:
+/// `checkpoint-a{arm}-r{run}.json`.
+pub fn checkpoint_file_name(arm: usize, run: usize) -> String {
+    format!("{CHECKPOINT_PREFIX}{arm}-r{run}.json")
+}
+
+/// The checkpoints `dir` holds (files `checkpoint-a{arm}-r{run}.json`), in (arm, run)
+/// order; a missing folder holds none.
+///
+/// Errors: [`Error::Io`] naming the folder or a file that cannot be read;
+/// [`Error::Parse`] naming a checkpoint that is damaged, edited
+/// ([`crate::checkpoint::read`]) or does not hold the run its name says.
+pub fn read_checkpoints(dir: &Path) -> Result<Vec<Checkpoint>> {
+    if !dir.is_dir() {
+        return Ok(Vec::new());
+    }
+    let mut found = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let path = entry.map_err(|e| Error::io(dir, e))?.path();
+        let named = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| arm_run(n, CHECKPOINT_PREFIX));
+        if let Some(pair) = named.filter(|_| path.is_file()) {
+            found.push((pair, path));
+        }
+    }
+    found.sort();
+    let mut checkpoints = Vec::with_capacity(found.len());
+    for ((arm, run), path) in found {
+        let c = crate::checkpoint::read(&path)?;
+        if (c.run.arm, c.run.index) != (arm, run) {
+            return Err(Error::Parse {
+                path,
+                message: format!(
+                    "holds run {} of arm {}, expected run {run} of arm {arm}",
+                    c.run.index, c.run.arm
+                ),
+            });
+        }
+        checkpoints.push(c);
+    }
+    Ok(checkpoints)
 }
 
 /// The name of the file of run `run` of arm `arm` in a store folder: `a{arm}-r{run}.json`.
@@ -374,6 +458,19 @@ pub fn run_file_name(arm: usize, run: usize) -> String {
 ///
 /// Errors: [`Error::Io`] naming the folder when it cannot be read.
 pub fn saved_runs(out: &Path) -> Result<usize> {
+    count_files(out, "a")
+}
+
+/// How many checkpoint files (`checkpoint-a{arm}-r{run}.json`) `out/runs/` holds (0 when
+/// it does not exist).
+///
+/// Errors: [`Error::Io`] naming the folder when it cannot be read.
+pub fn saved_checkpoints(out: &Path) -> Result<usize> {
+    count_files(out, CHECKPOINT_PREFIX)
+}
+
+/// How many files `out/runs/{prefix}{arm}-r{run}.json` there are.
+fn count_files(out: &Path, prefix: &str) -> Result<usize> {
     let dir = out.join(RUNS_DIR);
     if !dir.is_dir() {
         return Ok(0);
@@ -381,8 +478,7 @@ pub fn saved_runs(out: &Path) -> Result<usize> {
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
         let name = entry.map_err(|e| Error::io(&dir, e))?.file_name();
-        let name = name.to_string_lossy();
-        if temp_target(&name).is_none() && is_store_file(&name) && name.starts_with('a') {
+        if arm_run(&name.to_string_lossy(), prefix).is_some() {
             n += 1;
         }
     }
@@ -400,14 +496,30 @@ fn run_path(dir: &Path, arm: usize, run: usize) -> PathBuf {
 fn is_store_file(name: &str) -> bool {
     let target = temp_target(name);
     let name = target.as_deref().unwrap_or(name);
-    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
     name == EXPERIMENT_JSON
         || name == COMPLETE_JSON
-        || name
-            .strip_prefix('a')
-            .and_then(|n| n.strip_suffix(".json"))
-            .and_then(|n| n.split_once("-r"))
-            .is_some_and(|(arm, run)| digits(arm) && digits(run))
+        || arm_run(name, "a").is_some()
+        || arm_run(name, CHECKPOINT_PREFIX).is_some()
+}
+
+/// Whether `name` is a checkpoint file (`checkpoint-a{arm}-r{run}.json`) or the
+/// temporary file of one.
+pub(crate) fn is_checkpoint_file(name: &str) -> bool {
+    let target = temp_target(name);
+    arm_run(target.as_deref().unwrap_or(name), CHECKPOINT_PREFIX).is_some()
+}
+
+/// (arm, run) of a file named `{prefix}{arm}-r{run}.json`.
+fn arm_run(name: &str, prefix: &str) -> Option<(usize, usize)> {
+    let digits = |s: &str| !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit());
+    let (arm, run) = name
+        .strip_prefix(prefix)?
+        .strip_suffix(".json")?
+        .split_once("-r")?;
+    if !(digits(arm) && digits(run)) {
+        return None;
+    }
+    Some((arm.parse().ok()?, run.parse().ok()?))
 }
 
 /// Whether `name` is a temporary file of the store or its completion marker: what a

@@ -91,7 +91,7 @@ impl EnacConfig {
 }
 
 /// eNAC state: θ = [w, s] and the least-squares buffers.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Enac {
     config: EnacConfig,
     search: ActionSearch,
@@ -220,6 +220,9 @@ pub fn enac_solve(
 }
 
 impl Strategy for Enac {
+    fn save(&self) -> super::SavedStrategy {
+        super::SavedStrategy::Enac(self.clone())
+    }
     fn name(&self) -> &'static str {
         "enac"
     }

@@ -246,7 +246,7 @@ impl EsConfig {
 
 /// One individual of ES Original: parameters, step sizes, and the return it was
 /// selected with (none for the initial parents).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Individual {
     x: Vec<f64>,
     sigma: Vec<f64>,
@@ -254,7 +254,7 @@ struct Individual {
 }
 
 /// The state of each variant.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 enum State {
     SelfAdaptive {
         /// μ parents, best first.
@@ -284,7 +284,7 @@ enum State {
 }
 
 /// An evolution strategy (Section 4.2); see the module docs for the three variants.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Es {
     config: EsConfig,
     dim: usize,
@@ -352,6 +352,9 @@ impl Es {
 }
 
 impl Strategy for Es {
+    fn save(&self) -> super::SavedStrategy {
+        super::SavedStrategy::Es(self.clone())
+    }
     fn name(&self) -> &'static str {
         "es"
     }

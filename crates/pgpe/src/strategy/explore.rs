@@ -34,6 +34,7 @@
 use super::{Population, check_returns};
 use crate::error::check_positive;
 use crate::{Error, Result};
+use serde::{Deserialize, Serialize};
 
 /// The smallest exploration standard deviation: s is kept ≥ ln 1e-6, so that a
 /// divergent step cannot make σ = 0 and the scores (a − μ)/σ² non-finite.
@@ -85,7 +86,7 @@ pub(crate) fn validate_common(
 
 /// The state shared by REINFORCE and eNAC: θ = [w, s], the batch bookkeeping and the
 /// chain rule from the evaluators' (w, σ) scores to (w, s).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct ActionSearch {
     /// θ = [w (controller, `dim` entries), s (one per action dimension)].
     theta: Vec<f64>,

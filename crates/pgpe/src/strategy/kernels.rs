@@ -7,8 +7,10 @@
 //! Notation: μ, σ ∈ ℝᴾ; ε the perturbation; r⁺, r⁻ the returns of a symmetric pair;
 //! r̄ = (r⁺ + r⁻)/2; b the baseline; m the best return so far; α the step size.
 
+use serde::{Deserialize, Serialize};
+
 /// How returns are scaled before they drive an update (Eq. 15 or Table 1, version 4).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Scale {
     /// Eq. 15: divide by the distance to m, the best return seen so far.
     Adaptive,
@@ -129,11 +131,12 @@ pub fn add_radius_step(
 }
 
 /// The limits of a σ update: floor, optional ceiling and optional relative change c.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SigmaBounds {
     /// σ ≥ min.
     pub min: f64,
-    /// σ ≤ max.
+    /// σ ≤ max (infinite: no ceiling).
+    #[serde(with = "crate::serde_float")]
     pub max: f64,
     /// σ' ∈ [(1 − c)σ, (1 + c)σ].
     pub max_change: Option<f64>,
@@ -187,7 +190,7 @@ pub fn clipup_step(
 }
 
 /// Adam's settings: step α, β₁, β₂, ϵ.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Adam {
     /// Step size α.
     pub alpha: f64,

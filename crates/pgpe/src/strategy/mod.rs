@@ -114,6 +114,65 @@ pub trait Strategy: Send {
     fn stats(&self) -> StrategyStats {
         StrategyStats::default()
     }
+    /// The strategy's complete state (settings, distribution, baselines, optimiser
+    /// moments, replay window, the last ask): [`SavedStrategy::into_strategy`] gives back
+    /// a strategy that continues bit for bit as this one would.
+    fn save(&self) -> SavedStrategy;
+}
+
+/// A strategy's complete state as plain serde data (serde tag `kind`, as
+/// [`StrategyConfig`]): what a checkpoint keeps of it ([`crate::checkpoint`]). Read back,
+/// it continues exactly where [`Strategy::save`] left it, given the same generator.
+/// Only what a strategy saved should be read back: a state edited by hand may make a
+/// strategy fail or panic later (checkpoint files carry a checksum against that).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SavedStrategy {
+    /// PGPE.
+    Pgpe(Pgpe),
+    /// REINFORCE.
+    Reinforce(Reinforce),
+    /// eNAC.
+    Enac(Enac),
+    /// SPSA.
+    Spsa(Spsa),
+    /// An evolution strategy.
+    Es(Es),
+}
+
+impl SavedStrategy {
+    /// The strategy again.
+    pub fn into_strategy(self) -> Box<dyn Strategy> {
+        match self {
+            SavedStrategy::Pgpe(s) => Box::new(s),
+            SavedStrategy::Reinforce(s) => Box::new(s),
+            SavedStrategy::Enac(s) => Box::new(s),
+            SavedStrategy::Spsa(s) => Box::new(s),
+            SavedStrategy::Es(s) => Box::new(s),
+        }
+    }
+
+    /// The length of its parameter vectors.
+    pub fn dim(&self) -> usize {
+        match self {
+            SavedStrategy::Pgpe(s) => s.dim(),
+            SavedStrategy::Reinforce(s) => s.dim(),
+            SavedStrategy::Enac(s) => s.dim(),
+            SavedStrategy::Spsa(s) => s.dim(),
+            SavedStrategy::Es(s) => s.dim(),
+        }
+    }
+
+    /// The settings it was built with.
+    pub fn config(&self) -> StrategyConfig {
+        match self {
+            SavedStrategy::Pgpe(s) => StrategyConfig::Pgpe(s.config().clone()),
+            SavedStrategy::Reinforce(s) => StrategyConfig::Reinforce(s.config().clone()),
+            SavedStrategy::Enac(s) => StrategyConfig::Enac(s.config().clone()),
+            SavedStrategy::Spsa(s) => StrategyConfig::Spsa(s.config().clone()),
+            SavedStrategy::Es(s) => StrategyConfig::Es(s.config().clone()),
+        }
+    }
 }
 
 /// Checks the outcome count and finiteness common to every `tell`.

@@ -82,7 +82,7 @@ impl ReinforceConfig {
 }
 
 /// REINFORCE state: θ = [w, s] and the update buffers.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Reinforce {
     config: ReinforceConfig,
     search: ActionSearch,
@@ -146,6 +146,9 @@ pub fn reinforce_gradient(returns: &[f64], scores: &[f64], grad: &mut [f64]) {
 }
 
 impl Strategy for Reinforce {
+    fn save(&self) -> super::SavedStrategy {
+        super::SavedStrategy::Reinforce(self.clone())
+    }
     fn name(&self) -> &'static str {
         "reinforce"
     }

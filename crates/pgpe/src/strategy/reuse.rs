@@ -29,6 +29,7 @@
 //!    25(6), 2013 (arXiv:1301.3966).
 //! 2. L. Kish, "Survey sampling", Wiley, 1965 (the effective sample size).
 
+use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
 
 use crate::{Error, Result};
@@ -96,7 +97,7 @@ pub struct Sample<'a> {
 }
 
 /// One generation's distribution, samples and returns.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Generation {
     mu: Vec<f64>,
     sigma: Vec<f64>,
@@ -110,7 +111,7 @@ struct Generation {
 /// The samples of the last `capacity` generations, oldest first. Once full, a push
 /// reuses the buffers of the generation it drops (no allocation when generations keep
 /// their size).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ReplayWindow {
     capacity: usize,
     generations: VecDeque<Generation>,

@@ -208,7 +208,7 @@ impl SpsaConfig {
 }
 
 /// SPSA state: θ, the iteration counter k and the last perturbation Δ.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Spsa {
     config: SpsaConfig,
     pgpe: PgpeConfig,
@@ -274,6 +274,9 @@ impl Spsa {
 }
 
 impl Strategy for Spsa {
+    fn save(&self) -> super::SavedStrategy {
+        super::SavedStrategy::Spsa(self.clone())
+    }
     fn name(&self) -> &'static str {
         "spsa"
     }

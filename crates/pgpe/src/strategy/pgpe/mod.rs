@@ -103,7 +103,7 @@ impl From<Normalization> for Shaping {
 
 /// PGPE state: the search distribution N(μ, diag σ²), the perturbations of the last ask
 /// and the update's state (b, m, the optimiser).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Pgpe {
     config: PgpeConfig,
     mu: Vec<f64>,
@@ -126,7 +126,7 @@ pub struct Pgpe {
 
 /// The state of `numbers = "f32"`: the counter-noise engine, its f32 population and the
 /// per-pair coefficients handed to it.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct F32 {
     engine: Engine,
     /// The f32 candidates of the last [`Strategy::ask`].
@@ -138,7 +138,7 @@ struct F32 {
 }
 
 /// How the f32 engine's last generation was asked.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 enum Asked {
     /// Into the strategy's own f32 matrix ([`Strategy::ask`]).
     Own,
@@ -464,6 +464,9 @@ impl F32 {
 }
 
 impl Strategy for Pgpe {
+    fn save(&self) -> super::SavedStrategy {
+        super::SavedStrategy::Pgpe(self.clone())
+    }
     fn name(&self) -> &'static str {
         "pgpe"
     }

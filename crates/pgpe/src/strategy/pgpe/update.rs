@@ -29,9 +29,10 @@ use super::config::{Baseline, Optimizer, PgpeConfig, Reduction, Sampling, Shapin
 use crate::strategy::kernels::{self, Adam, Scale, SigmaBounds};
 use crate::strategy::reuse::{self, ReplayWindow};
 use crate::strategy::{shaping, supersym};
+use serde::{Deserialize, Serialize};
 
 /// The step coefficients of one direction (pair, sample or quadruple).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Coef {
     /// Of ε: Δμ += mu·ε.
     pub(crate) mu: f64,
@@ -45,7 +46,7 @@ pub(crate) struct Coef {
 /// the best return m, the optimiser's state and the step accumulators. PGPE, SPSA's
 /// likelihood variants (Section 4.1) and ES Gradient (Eq. 17) all learn through
 /// [`LikelihoodUpdate::tell`], so SPSA LocExp is PGPE by construction.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub(crate) struct LikelihoodUpdate {
     scale: Scale,
     /// Whether σ follows Eq. 14/15 (false: σ is left as it is, set by the caller).
