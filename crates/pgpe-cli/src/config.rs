@@ -474,7 +474,13 @@ mod tests {
         }
 
         proptest! {
-            #![proptest_config(ProptestConfig { cases: 200, ..ProptestConfig::default() })]
+            // a fixed seed: the same cases on every run, no regression files
+            #![proptest_config(ProptestConfig {
+                cases: 300,
+                rng_seed: proptest::test_runner::RngSeed::Fixed(2010),
+                failure_persistence: None,
+                ..ProptestConfig::default()
+            })]
 
             #[test]
             fn no_experiment_text_panics(
