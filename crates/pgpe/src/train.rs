@@ -63,7 +63,7 @@ use crate::{Error, Result};
 /// A strategy on its way through a run: the strategy, the generator of its draws and
 /// the run it belongs to. [`train`] moves it on; a staged experiment trains the same
 /// learner once per stage, so every stage continues from the last (centre, σ, baseline,
-/// generator). A learner read back from a [`Checkpoint`](crate::checkpoint::Checkpoint)
+/// generator). A learner read back from a [`Checkpoint`]
 /// ([`Learner::resume`]) carries the progress its stage had made.
 pub struct Learner {
     /// The strategy.
@@ -130,7 +130,7 @@ impl Learner {
         }
     }
 
-    /// The learner of a checkpoint: [`train`](crate::train::train) continues its stage
+    /// The learner of a checkpoint: [`train`] continues its stage
     /// from where the checkpoint was taken.
     pub fn resume(checkpoint: Checkpoint) -> Self {
         Learner {
