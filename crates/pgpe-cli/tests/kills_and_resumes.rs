@@ -196,6 +196,8 @@ fn an_edited_checkpoint_is_refused_naming_the_file() {
     child.kill().unwrap();
     child.wait().unwrap();
     let (arm, run, _) = checkpoints(&dir)[0];
+    let status = ok(&pgpe(&["status", out]));
+    assert!(status.contains("more checkpointed"), "{status}");
     let path = dir.join(format!("runs/checkpoint-a{arm}-r{run}.json"));
     let text = std::fs::read_to_string(&path).unwrap();
     // one digit of the state changed, still valid JSON
@@ -212,4 +214,31 @@ fn an_edited_checkpoint_is_refused_naming_the_file() {
     let o = pgpe(&run_args(&file, out, &[]));
     assert_bad(&o, "checkpoints");
     assert!(path.is_file());
+}
+
+#[test]
+fn a_write_that_fails_stops_with_one_line_naming_the_file_and_keeps_the_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    // a full disk under the log: the runs and outputs are written, the log is named
+    let dir = tmp.path().join("full");
+    let o = run_smoke(&dir, &["--log", "/dev/full"]);
+    assert_bad(&o, "/dev/full");
+    assert!(stderr(&o).contains("No space left"), "{}", stderr(&o));
+    assert_eq!(pgpe::output::saved_runs(&dir).unwrap(), 6);
+    // a checkpoint that cannot be written (a folder in its place): that run stops, the
+    // others finish and are kept, and the error names the file
+    let file = tmp.path().join("kills.toml");
+    let short = EXPERIMENT
+        .replace("episodes = 3000", "episodes = 200")
+        .replace("checkpoint_every = 5", "checkpoint_every = 1");
+    std::fs::write(&file, short).unwrap();
+    let file = file.display().to_string();
+    let dir = tmp.path().join("blocked");
+    std::fs::create_dir_all(dir.join("runs/checkpoint-a1-r0.json")).unwrap();
+    let o = pgpe(&run_args(&file, dir.to_str().unwrap(), &[]));
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("checkpoint-a1-r0.json"), "{err}");
+    assert_eq!(pgpe::output::saved_runs(&dir).unwrap(), 5);
 }

@@ -71,7 +71,14 @@ fn print_status(dir: &Path, st: &Status<EnvConfig>) -> Result<()> {
             dir.display()
         ),
     };
-    outln!("{}: {saved} of {total} runs saved, {state}", st.config.name);
+    let checkpointed = match st.checkpointed {
+        0 => String::new(),
+        n => format!(" ({n} more checkpointed)"),
+    };
+    outln!(
+        "{}: {saved} of {total} runs saved{checkpointed}, {state}",
+        st.config.name
+    );
     if let Some(ago) = st.last_saved {
         outln!("last run saved {} ago", short_duration(ago));
     }

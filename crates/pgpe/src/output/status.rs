@@ -42,6 +42,8 @@ pub struct Status<E> {
     pub saved: usize,
     /// Runs of the whole experiment: runs per arm × arms.
     pub total: usize,
+    /// Unfinished runs with a checkpoint in `runs/` (a resume goes on from there).
+    pub checkpointed: usize,
     /// Whether a process writes the folder, and if not, whether all runs are in.
     pub state: State,
     /// How long ago the newest run was saved; `None` before the first.
@@ -139,6 +141,7 @@ pub fn status_at<E: Serialize + DeserializeOwned>(
     Ok(Status {
         saved,
         total,
+        checkpointed: super::saved_checkpoints(dir)?,
         state,
         last_saved: saved_at.iter().max().map(|&t| ago(t)),
         pace,

@@ -477,8 +477,9 @@ fn count_files(out: &Path, prefix: &str) -> Result<usize> {
     }
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
-        let name = entry.map_err(|e| Error::io(&dir, e))?.file_name();
-        if arm_run(&name.to_string_lossy(), prefix).is_some() {
+        let entry = entry.map_err(|e| Error::io(&dir, e))?;
+        let file = entry.file_type().is_ok_and(|t| t.is_file());
+        if file && arm_run(&entry.file_name().to_string_lossy(), prefix).is_some() {
             n += 1;
         }
     }
