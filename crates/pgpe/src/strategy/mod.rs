@@ -32,6 +32,7 @@ pub mod pgpe;
 pub mod reinforce;
 pub mod reuse;
 pub mod shaping;
+pub mod snes;
 pub mod spsa;
 pub mod supersym;
 
@@ -46,6 +47,7 @@ pub use pgpe::{
     Reduction, Sampling as PgpeSampling, Shaping, SigmaUpdate,
 };
 pub use reinforce::{Reinforce, ReinforceConfig};
+pub use snes::{Snes, SnesConfig};
 pub use spsa::{Gradient, Sampling, Spsa, SpsaConfig};
 
 /// The most candidates one generation of any strategy may ask for (PGPE's `samples`, ES's
@@ -175,6 +177,8 @@ pub enum StrategyConfig {
     Spsa(SpsaConfig),
     /// Evolution strategies (Section 4.2): ES Original, ES Derandom, ES Gradient (Eq. 17).
     Es(EsConfig),
+    /// Separable natural evolution strategies (Schaul et al. 2011).
+    Snes(SnesConfig),
 }
 
 impl Default for StrategyConfig {
@@ -193,6 +197,7 @@ impl StrategyConfig {
             StrategyConfig::Enac(EnacConfig::default()),
             StrategyConfig::Spsa(SpsaConfig::default()),
             StrategyConfig::Es(EsConfig::default()),
+            StrategyConfig::Snes(SnesConfig::default()),
         ]
     }
 
@@ -204,6 +209,7 @@ impl StrategyConfig {
             StrategyConfig::Enac(_) => "enac",
             StrategyConfig::Spsa(_) => "spsa",
             StrategyConfig::Es(_) => "es",
+            StrategyConfig::Snes(_) => "snes",
         }
     }
 
@@ -215,6 +221,7 @@ impl StrategyConfig {
             StrategyConfig::Enac(c) => c.validate(),
             StrategyConfig::Spsa(c) => c.validate(),
             StrategyConfig::Es(c) => c.validate(),
+            StrategyConfig::Snes(c) => c.validate(),
         }
         .map_err(|e| e.in_field("strategy"))
     }
@@ -241,6 +248,9 @@ impl StrategyConfig {
             ),
             StrategyConfig::Es(c) => {
                 Box::new(Es::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
+            }
+            StrategyConfig::Snes(c) => {
+                Box::new(Snes::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
             }
         })
     }
