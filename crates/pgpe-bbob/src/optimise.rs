@@ -11,7 +11,8 @@
 //!         the budget is spent (mid-generation: the rest of it is not evaluated),
 //!         the target f_opt + 10⁻⁸ is reached (the problem is done),
 //!         f(x) is not finite (the run diverged), or
-//!         the run's best f has not improved for 10 + ⌈30 n / λ⌉ generations (stagnation)
+//!         the run's best f has not improved for 10 + ⌈30 n / λ⌉ generations (stagnation;
+//!         not in the last run, which spends the rest of the budget)
 //! ```
 //!
 //! Every evaluation's Δf = f − f_opt goes to [`TargetHits`], in order, across restarts:
@@ -47,8 +48,9 @@ pub struct Restarts {
 pub struct Outcome {
     /// Runtimes to the targets and the best Δf.
     pub hits: TargetHits,
-    /// Runs started (1 + restarts used).
-    pub runs: usize,
+    /// The evaluations spent before each run started (one entry per run: 1 + restarts
+    /// used).
+    pub starts: Vec<u64>,
 }
 
 /// `cfg` with its population multiplied by `factor` (PGPE's `samples`, ES's `lambda` and
@@ -98,13 +100,13 @@ pub fn optimise(
     mut f: impl FnMut(&[f64]) -> f64,
 ) -> Result<Outcome> {
     let mut hits = TargetHits::default();
-    let mut runs = 0;
+    let mut starts = Vec::new();
     let (mut pop, mut buf, mut returns) = (Population::new(), Vec::new(), Vec::new());
     'restarts: for r in 0..=restarts.max {
         if hits.evaluations >= budget || hits.solved() {
             break;
         }
-        runs += 1;
+        starts.push(hits.evaluations);
         let mut init_rng = rng_from_seed(derive_seed(seed, Stream::Init, r as u64));
         let x0: Vec<f64> = (0..dim)
             .map(|_| INIT_RANGE * (2.0 * init_rng.random::<f64>() - 1.0))
@@ -143,12 +145,12 @@ pub fn optimise(
             }
             strategy.tell(&returns)?;
             stale = if improved { 0 } else { stale + 1 };
-            if stale > patience {
+            if stale > patience && r < restarts.max {
                 continue 'restarts;
             }
         }
     }
-    Ok(Outcome { hits, runs })
+    Ok(Outcome { hits, starts })
 }
 
 #[cfg(test)]
@@ -185,7 +187,7 @@ mod tests {
         assert_eq!(out.hits.hits[50], Some(calls));
         assert_eq!(out.hits.evaluations, calls);
         assert!(calls < 50_000);
-        assert_eq!(out.runs, 1);
+        assert_eq!(out.starts, [0]);
     }
 
     #[test]
@@ -215,8 +217,9 @@ mod tests {
 
     #[test]
     fn stagnation_restarts_and_ipop_grows_the_population() {
-        // a flat function never improves after the first generation: every run stops after
-        // patience + 2 generations, and IPOP doubles λ each time
+        // a flat function never improves after the first generation: every run but the
+        // last stops after patience + 2 generations, and IPOP doubles λ each time; the
+        // last run spends the rest of the budget
         let cfg = StrategyConfig::Es(EsConfig::default()); // λ = 15
         let mut calls = 0u64;
         let out = optimise(
@@ -232,9 +235,9 @@ mod tests {
             },
         )
         .unwrap();
-        assert_eq!(out.runs, 3);
-        // patience 10 + ⌈60/λ⌉: λ = 15 → 14, 30 → 12, 60 → 11; generations = patience + 2
-        assert_eq!(calls, 15 * 16 + 30 * 14 + 60 * 13);
+        // patience 10 + ⌈60/λ⌉: λ = 15 → 14, 30 → 12; generations = patience + 2
+        assert_eq!(out.starts, [0, 15 * 16, 15 * 16 + 30 * 14]);
+        assert_eq!(calls, 100_000);
         assert_eq!(
             scale_population(&cfg, 2, 4),
             StrategyConfig::Es(EsConfig {

@@ -267,7 +267,10 @@ mod tests {
                         dim: job.dim,
                         instance,
                         f_opt: 0.0,
-                        outcome: Outcome { hits, runs: 1 },
+                        outcome: Outcome {
+                            hits,
+                            starts: vec![0],
+                        },
                     }
                 })
                 .collect();

@@ -201,6 +201,8 @@ pub struct SolvedWithin {
     pub dim: usize,
     /// Per budget of [`TABLE_BUDGETS`]: the fraction, none past the run's budget.
     pub fractions: Vec<Option<f64>>,
+    /// The fraction within the run's whole budget.
+    pub at_budget: f64,
 }
 
 impl Summary {
@@ -231,6 +233,13 @@ impl Summary {
                                     .flatten()
                             })
                             .collect(),
+                        at_budget: fraction_within(
+                            &a.problems,
+                            d,
+                            |_| true,
+                            (budget_per_dim * d as u64) as f64,
+                        )
+                        .unwrap_or(0.0),
                     })
                     .collect();
                 ArmSummary {
@@ -262,7 +271,7 @@ impl Summary {
         );
         let _ = writeln!(
             s,
-            "| arm | n | 10²·n | 10³·n | 10⁴·n |\n|---|---|---|---|---|"
+            "| arm | n | 10²·n | 10³·n | 10⁴·n | whole budget |\n|---|---|---|---|---|---|"
         );
         for a in &self.arms {
             for row in &a.solved_within {
@@ -271,7 +280,14 @@ impl Summary {
                     .iter()
                     .map(|f| f.map_or("–".into(), |v| format!("{v:.3}")))
                     .collect();
-                let _ = writeln!(s, "| {} | {} | {} |", a.name, row.dim, cells.join(" | "));
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {:.3} |",
+                    a.name,
+                    row.dim,
+                    cells.join(" | "),
+                    row.at_budget
+                );
             }
         }
         let mut dims: Vec<usize> = self
@@ -338,7 +354,10 @@ mod tests {
             dim: 2,
             instance,
             f_opt: 0.0,
-            outcome: Outcome { hits, runs: 1 },
+            outcome: Outcome {
+                hits,
+                starts: vec![0],
+            },
         }
     }
 
@@ -399,7 +418,7 @@ mod tests {
             [Some(21.0 / 102.0), Some(52.0 / 102.0), None]
         );
         let md = s.markdown();
-        assert!(md.contains("| a | 2 | 0.206 | 0.510 | – |"), "{md}");
+        assert!(md.contains("| a | 2 | 0.206 | 0.510 | – | 0.510 |"), "{md}");
         assert!(md.contains("| f1 | 0.51 (1/2) |"), "{md}");
     }
 }

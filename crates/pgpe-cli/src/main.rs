@@ -73,6 +73,9 @@ enum Command {
     Eval(cmd::eval::EvalArgs),
     /// Benchmarks: the fast optimiser's ask + tell, environment steps per second.
     Bench(cmd::bench::BenchArgs),
+    /// The strategies on COCO's bbob suite: COCO's data for cocopp, a summary, ECDF
+    /// pictures (needs the cargo feature `bbob`).
+    Bbob(Box<cmd::bbob::BbobArgs>),
 }
 
 /// Restores the default action of SIGPIPE (Rust ignores it, so a closed pipe such as
@@ -146,6 +149,7 @@ fn main() -> ExitCode {
         Command::Render(args) => cmd::render::run(args),
         Command::Eval(args) => cmd::eval::run(args),
         Command::Bench(args) => cmd::bench::run(args),
+        Command::Bbob(args) => cmd::bbob::run(*args),
     };
     match result.and_then(|()| flush_stdout()) {
         Ok(()) => ExitCode::SUCCESS,

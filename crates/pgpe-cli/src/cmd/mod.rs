@@ -1,5 +1,6 @@
 //! One module per subcommand, and the progress bar they share (an observer).
 
+pub mod bbob;
 pub mod bench;
 pub mod compare;
 pub mod eval;
