@@ -3,7 +3,7 @@
 //! Built in (`--strategy pgpe,clipup,snes`): `pgpe` (the paper's PGPE, symmetric
 //! sampling), `clipup` (the `clipup` preset), `supersym` (the paper's PGPE with
 //! super-symmetric sampling, 4 samples per generation), `snes` (separable NES at its
-//! published defaults), `es` (ES Original), `es-derandom` (ES Derandom), `spsa` (SPSA
+//! published defaults), `cmaes` (CMA-ES at the tutorial's defaults, σ₀ = 1), `es` (ES Original), `es-derandom` (ES Derandom), `spsa` (SPSA
 //! Original). Each at the library's defaults: nothing is tuned for bbob.
 //!
 //! A file (`--arms FILE`) lists arms as an experiment file does:
@@ -17,7 +17,7 @@
 use serde::{Deserialize, Serialize};
 
 use pgpe::strategy::{
-    EsConfig, PgpeConfig, PgpeSampling, Preset, SnesConfig, SpsaConfig, StrategyConfig,
+    CmaEsConfig, EsConfig, PgpeConfig, PgpeSampling, Preset, SnesConfig, SpsaConfig, StrategyConfig,
 };
 use pgpe::{Error, Result};
 
@@ -56,6 +56,7 @@ pub fn built_in(name: &str) -> Option<BbobArm> {
             ..PgpeConfig::default()
         }),
         "snes" => StrategyConfig::Snes(SnesConfig::default()),
+        "cmaes" => StrategyConfig::Cmaes(CmaEsConfig::default()),
         "es" => StrategyConfig::Es(EsConfig::default()),
         "es-derandom" => StrategyConfig::Es(EsConfig::derandomized()),
         "spsa" => StrategyConfig::Spsa(SpsaConfig::default()),

@@ -65,6 +65,13 @@ pub fn scale_population(cfg: &StrategyConfig, dim: usize, factor: usize) -> Stra
             c.mu *= factor;
         }
         StrategyConfig::Snes(c) => c.popsize = Some(c.popsize_for(dim) * factor),
+        StrategyConfig::Cmaes(c) => {
+            c.popsize = Some(
+                c.popsize
+                    .unwrap_or_else(|| pgpe::strategy::snes::default_popsize(dim))
+                    * factor,
+            )
+        }
         StrategyConfig::Reinforce(c) => c.batch_size *= factor,
         StrategyConfig::Enac(c) => c.batch_size *= factor,
         StrategyConfig::Spsa(_) => {}

@@ -1,6 +1,6 @@
 //! No file of a crate imports another file of the same crate in a circle.
 //!
-//! For each crate of the workspace (`pgpe`, `pgpe-envs`, `pgpe-cli`) the test reads every
+//! For each crate of the workspace (`pgpe`, `pgpe-envs`, `pgpe-cli`, `pgpe-bbob`) the test reads every
 //! `src/**/*.rs`, maps it to its module path (`src/a/b.rs` and `src/a/b/mod.rs` are `a::b`,
 //! `src/lib.rs` or `src/main.rs` the crate root), and builds the graph module → module it
 //! uses. A use is a `use` declaration or a path in code that starts with `crate::`,
@@ -774,6 +774,11 @@ fn pgpe_envs_files_import_each_other_without_cycles() {
 #[test]
 fn pgpe_cli_files_import_each_other_without_cycles() {
     assert_no_cycles("pgpe-cli");
+}
+
+#[test]
+fn pgpe_bbob_files_import_each_other_without_cycles() {
+    assert_no_cycles("pgpe-bbob");
 }
 
 // ---------------------------------------------------------------- the checker itself

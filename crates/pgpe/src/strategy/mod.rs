@@ -24,6 +24,7 @@
 //! # Ok::<(), pgpe::Error>(())
 //! ```
 
+pub mod cmaes;
 pub mod enac;
 pub mod es;
 pub mod explore;
@@ -40,6 +41,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::population::{ActionNoise, Population};
 use crate::{Error, Result};
+pub use cmaes::{CmaEs, CmaEsConfig};
 pub use enac::{Enac, EnacConfig};
 pub use es::{Es, EsConfig, EsVariant, Selection};
 pub use pgpe::{
@@ -179,6 +181,8 @@ pub enum StrategyConfig {
     Es(EsConfig),
     /// Separable natural evolution strategies (Schaul et al. 2011).
     Snes(SnesConfig),
+    /// CMA-ES (Hansen's tutorial, 2016).
+    Cmaes(CmaEsConfig),
 }
 
 impl Default for StrategyConfig {
@@ -198,6 +202,7 @@ impl StrategyConfig {
             StrategyConfig::Spsa(SpsaConfig::default()),
             StrategyConfig::Es(EsConfig::default()),
             StrategyConfig::Snes(SnesConfig::default()),
+            StrategyConfig::Cmaes(CmaEsConfig::default()),
         ]
     }
 
@@ -210,6 +215,7 @@ impl StrategyConfig {
             StrategyConfig::Spsa(_) => "spsa",
             StrategyConfig::Es(_) => "es",
             StrategyConfig::Snes(_) => "snes",
+            StrategyConfig::Cmaes(_) => "cmaes",
         }
     }
 
@@ -222,6 +228,7 @@ impl StrategyConfig {
             StrategyConfig::Spsa(c) => c.validate(),
             StrategyConfig::Es(c) => c.validate(),
             StrategyConfig::Snes(c) => c.validate(),
+            StrategyConfig::Cmaes(c) => c.validate(),
         }
         .map_err(|e| e.in_field("strategy"))
     }
@@ -251,6 +258,9 @@ impl StrategyConfig {
             }
             StrategyConfig::Snes(c) => {
                 Box::new(Snes::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
+            }
+            StrategyConfig::Cmaes(c) => {
+                Box::new(CmaEs::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
             }
         })
     }
