@@ -28,7 +28,7 @@ fn the_sphere_and_the_slope_reach_f_opt_at_their_optimum() {
         let (v, f_opt) = evaluate(1, 2, instance, &pts).unwrap();
         let x_opt: Vec<f64> = (1..3).map(|i| (1.0 - (v[i] - v[0])) / 2.0).collect();
         assert!(x_opt.iter().all(|x| x.abs() <= 5.0), "{x_opt:?}");
-        let (at, _) = evaluate(1, 2, instance, &[x_opt.clone()]).unwrap();
+        let (at, _) = evaluate(1, 2, instance, std::slice::from_ref(&x_opt)).unwrap();
         assert!(
             (at[0] - f_opt).abs() < 1e-9,
             "f1 i{instance}: {} vs {f_opt}",
