@@ -275,7 +275,8 @@ mod tests {
 
     #[test]
     fn a_diverging_strategy_stops_the_run_naming_the_run_and_generation() {
-        let env = Quadratic::bounded(vec![1.0, -1.0]);
+        // far from the start with huge rates: the first step overflows the centre
+        let env = Quadratic::new(vec![1e6, -1e6]);
         let policy = PolicySpec::default();
         let strategy = StrategyConfig::Pgpe(PgpeConfig {
             shaping: Shaping::None,

@@ -24,6 +24,7 @@
 //! # Ok::<(), pgpe::Error>(())
 //! ```
 
+pub mod cmaes;
 pub mod enac;
 pub mod es;
 pub mod explore;
@@ -32,6 +33,7 @@ pub mod pgpe;
 pub mod reinforce;
 pub mod reuse;
 pub mod shaping;
+pub mod snes;
 pub mod spsa;
 pub mod supersym;
 
@@ -39,6 +41,7 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::population::{ActionNoise, Population};
 use crate::{Error, Result};
+pub use cmaes::{CmaEs, CmaEsConfig};
 pub use enac::{Enac, EnacConfig};
 pub use es::{Es, EsConfig, EsVariant, Selection};
 pub use pgpe::{
@@ -46,6 +49,7 @@ pub use pgpe::{
     Reduction, Sampling as PgpeSampling, Shaping, SigmaUpdate,
 };
 pub use reinforce::{Reinforce, ReinforceConfig};
+pub use snes::{Snes, SnesConfig};
 pub use spsa::{Gradient, Sampling, Spsa, SpsaConfig};
 
 /// The most candidates one generation of any strategy may ask for (PGPE's `samples`, ES's
@@ -138,6 +142,10 @@ pub enum SavedStrategy {
     Spsa(Spsa),
     /// An evolution strategy.
     Es(Es),
+    /// SNES.
+    Snes(Snes),
+    /// CMA-ES.
+    Cmaes(CmaEs),
 }
 
 impl SavedStrategy {
@@ -149,6 +157,8 @@ impl SavedStrategy {
             SavedStrategy::Enac(s) => Box::new(s),
             SavedStrategy::Spsa(s) => Box::new(s),
             SavedStrategy::Es(s) => Box::new(s),
+            SavedStrategy::Snes(s) => Box::new(s),
+            SavedStrategy::Cmaes(s) => Box::new(s),
         }
     }
 
@@ -160,6 +170,8 @@ impl SavedStrategy {
             SavedStrategy::Enac(s) => s.dim(),
             SavedStrategy::Spsa(s) => s.dim(),
             SavedStrategy::Es(s) => s.dim(),
+            SavedStrategy::Snes(s) => s.dim(),
+            SavedStrategy::Cmaes(s) => s.dim(),
         }
     }
 
@@ -171,6 +183,8 @@ impl SavedStrategy {
             SavedStrategy::Enac(s) => StrategyConfig::Enac(s.config().clone()),
             SavedStrategy::Spsa(s) => StrategyConfig::Spsa(s.config().clone()),
             SavedStrategy::Es(s) => StrategyConfig::Es(s.config().clone()),
+            SavedStrategy::Snes(s) => StrategyConfig::Snes(s.config().clone()),
+            SavedStrategy::Cmaes(s) => StrategyConfig::Cmaes(s.config().clone()),
         }
     }
 }
@@ -234,6 +248,10 @@ pub enum StrategyConfig {
     Spsa(SpsaConfig),
     /// Evolution strategies (Section 4.2): ES Original, ES Derandom, ES Gradient (Eq. 17).
     Es(EsConfig),
+    /// Separable natural evolution strategies (Schaul et al. 2011).
+    Snes(SnesConfig),
+    /// CMA-ES (Hansen's tutorial, 2016).
+    Cmaes(CmaEsConfig),
 }
 
 impl Default for StrategyConfig {
@@ -252,6 +270,8 @@ impl StrategyConfig {
             StrategyConfig::Enac(EnacConfig::default()),
             StrategyConfig::Spsa(SpsaConfig::default()),
             StrategyConfig::Es(EsConfig::default()),
+            StrategyConfig::Snes(SnesConfig::default()),
+            StrategyConfig::Cmaes(CmaEsConfig::default()),
         ]
     }
 
@@ -263,6 +283,8 @@ impl StrategyConfig {
             StrategyConfig::Enac(_) => "enac",
             StrategyConfig::Spsa(_) => "spsa",
             StrategyConfig::Es(_) => "es",
+            StrategyConfig::Snes(_) => "snes",
+            StrategyConfig::Cmaes(_) => "cmaes",
         }
     }
 
@@ -274,6 +296,8 @@ impl StrategyConfig {
             StrategyConfig::Enac(c) => c.validate(),
             StrategyConfig::Spsa(c) => c.validate(),
             StrategyConfig::Es(c) => c.validate(),
+            StrategyConfig::Snes(c) => c.validate(),
+            StrategyConfig::Cmaes(c) => c.validate(),
         }
         .map_err(|e| e.in_field("strategy"))
     }
@@ -300,6 +324,12 @@ impl StrategyConfig {
             ),
             StrategyConfig::Es(c) => {
                 Box::new(Es::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
+            }
+            StrategyConfig::Snes(c) => {
+                Box::new(Snes::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
+            }
+            StrategyConfig::Cmaes(c) => {
+                Box::new(CmaEs::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
             }
         })
     }
