@@ -1,0 +1,129 @@
+"""Ask/tell on NumPy: shapes, dtypes, determinism, and errors that name the field."""
+
+import numpy as np
+import pytest
+
+import pgpe
+
+
+def quadratic(x):
+    return -((x - 1.0) ** 2).sum(axis=1)
+
+
+def test_ask_shapes_and_dtypes():
+    s = pgpe.PGPE(np.zeros(7), samples=6)
+    x = s.ask()
+    assert x.shape == (6, 7) and x.dtype == np.float64 and s.popsize == 6 and s.dim == 7
+    # symmetric pairs μ ± ε around μ = 0
+    np.testing.assert_array_equal(x[0::2], -x[1::2])
+    s32 = pgpe.PGPE(np.zeros(7), samples=6, dtype=np.float32)
+    y = s32.ask()
+    assert y.shape == (6, 7) and y.dtype == np.float32
+    assert s32.config["numbers"] == "f32" and s32.config["noise"] == "counter"
+    assert pgpe.SPSA(np.zeros(3)).ask().shape[1] == 3
+    assert pgpe.ES(np.zeros(3)).ask().shape[1] == 3
+    assert pgpe.PGPE(4).dim == 4
+
+
+def test_center_and_stdev_start_where_the_settings_say():
+    s = pgpe.PGPE(np.array([1.0, -2.0]), sigma_init=0.5)
+    np.testing.assert_array_equal(s.center, [1.0, -2.0])
+    np.testing.assert_array_equal(s.stdev, [0.5, 0.5])
+    assert pgpe.SPSA(np.zeros(2)).stdev is None
+
+
+def test_pgpe_learns_a_quadratic():
+    s = pgpe.PGPE(np.zeros(3), seed=1)
+    for _ in range(300):
+        x = s.ask()
+        s.tell(quadratic(x))
+    assert np.all(np.abs(s.center - 1.0) < 0.3)
+
+
+def test_minimize_tells_the_negated_fitness():
+    a, b = pgpe.PGPE(np.zeros(3), seed=5), pgpe.PGPE(np.zeros(3), seed=5, minimize=True)
+    for _ in range(20):
+        x, y = a.ask(), b.ask()
+        np.testing.assert_array_equal(x, y)
+        a.tell(quadratic(x))
+        b.tell(-quadratic(y))
+    np.testing.assert_array_equal(a.center, b.center)
+    np.testing.assert_array_equal(a.stdev, b.stdev)
+
+
+@pytest.mark.parametrize("kw", [{}, {"dtype": np.float32}, {"preset": "clipup"}, {"sampling": "super_symmetric", "samples": 8}])
+def test_the_same_seed_gives_the_same_arrays(kw):
+    def trace(seed):
+        s = pgpe.PGPE(np.zeros(5), seed=seed, **kw)
+        out = []
+        for _ in range(10):
+            x = s.ask()
+            out.append(x.copy())
+            s.tell(quadratic(x.astype(np.float64)))
+        return out, s.center
+
+    (a, ca), (b, cb), (c, _) = trace(3), trace(3), trace(4)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(ca, cb)
+    assert not np.array_equal(a[0], c[0])
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("learning_rate", -1.0),
+        ("learning_rate", "fast"),
+        ("sigma_init", 0.0),
+        ("samples", 3),
+        ("samples", -2),
+        ("shaping", "nope"),
+        ("baseline", "nope"),
+        ("optimizer", 3),
+        ("momentum", 1.5),
+        ("sigma_min", -1.0),
+        ("sigma_max_change", 2.0),
+        ("reuse_window", 0),
+        ("numbers", "f16"),
+        ("population", "streamed"),
+        ("preset", "nope"),
+        ("no_such_field", 1),
+    ],
+)
+def test_bad_values_raise_value_error_naming_the_field(field, value):
+    with pytest.raises(ValueError, match=f"`{field}`"):
+        pgpe.PGPE(np.zeros(3), **{field: value})
+
+
+def test_combinations_name_the_field_the_library_names():
+    with pytest.raises(ValueError, match="`numbers`"):
+        pgpe.PGPE(np.zeros(3), numbers="f32")  # needs noise = "counter"
+    with pytest.raises(ValueError, match="`dtype`"):
+        pgpe.PGPE(np.zeros(3), dtype=np.int32)
+    with pytest.raises(ValueError, match="`center`"):
+        pgpe.PGPE(np.array([0.0, np.nan]))
+    with pytest.raises(ValueError, match="`center`"):
+        pgpe.PGPE(np.zeros(0))
+    with pytest.raises(ValueError, match="`seed`"):
+        pgpe.PGPE(np.zeros(2), seed=-1)
+    with pytest.raises(ValueError, match="`kind`"):
+        pgpe._pgpe.Strategy("reinforce", np.zeros(2), 0, "{}", False)
+
+
+def test_tell_errors():
+    s = pgpe.PGPE(np.zeros(2))
+    with pytest.raises(RuntimeError, match="before ask"):
+        s.tell([0.0, 0.0])
+    s.ask()
+    with pytest.raises(ValueError, match="2 candidates"):
+        s.tell([0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match="non-finite"):
+        s.tell([0.0, np.nan])
+    s.tell([1.0, 0.0])  # the failed tells changed nothing
+
+
+def test_strategy_defaults_list_every_field():
+    d = pgpe.strategy_defaults("pgpe")
+    assert d["kind"] == "pgpe" and d["learning_rate"] == 0.2 and d["samples"] == 2
+    c = pgpe.strategy_defaults("pgpe", preset="clipup")
+    assert c["optimizer"] == "clip_up" or c["optimizer"] != d["optimizer"]
