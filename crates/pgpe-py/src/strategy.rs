@@ -7,7 +7,9 @@
 //!
 //! * `ask()` → a `(popsize, dim)` array: float64 (the strategy's matrix, copied once into
 //!   a fresh array), or float32 with `numbers = "f32"` (the engine writes straight into
-//!   the array's memory, no copy).
+//!   the array's memory, no copy; the array is read-only, and `tell` reads the pairs back
+//!   from it as the Rust bench does, or regenerates them, the same bits, if the caller
+//!   made it writeable).
 //! * `tell(fitness)` reads the float64 vector in place; with `minimize` the strategy is
 //!   told −fitness (the library maximises, as the paper).
 //!
@@ -60,6 +62,10 @@ pub struct PyStrategy {
     seed: u64,
     /// Fitness negated for `minimize` (reused).
     scratch: Vec<f64>,
+    /// The f32 candidates of the last ask, handed out read-only: `tell` reads the pairs
+    /// back from them (`tell_f32`) instead of regenerating the noise, unless the caller
+    /// made the array writeable again.
+    last_f32: Option<Py<PyArray2<f32>>>,
 }
 
 impl PyStrategy {
@@ -116,6 +122,7 @@ impl PyStrategy {
             config,
             seed,
             scratch: Vec::new(),
+            last_f32: None,
         })
     }
 }
@@ -151,6 +158,10 @@ impl PyStrategy {
                 Inner::Pgpe(p) => p.ask_f32(rng, out).map_err(to_py),
                 Inner::Other(_) => Err(PyRuntimeError::new_err("f32 needs PGPE")),
             })?;
+            let kwargs = pyo3::types::PyDict::new(py);
+            kwargs.set_item("write", false)?;
+            arr.call_method("setflags", (), Some(&kwargs))?;
+            self.last_f32 = Some(arr.clone().unbind());
             return Ok(arr.into_any());
         }
         let (inner, rng, pop) = (&mut self.inner, &mut self.rng, &mut self.pop);
@@ -177,7 +188,20 @@ impl PyStrategy {
         } else {
             f
         };
+        let last = self.last_f32.take();
         let inner = &mut self.inner;
+        if let (Some(arr), Inner::Pgpe(p)) = (&last, &mut *inner) {
+            let arr = arr.bind(py);
+            if !arr
+                .getattr("flags")?
+                .getattr("writeable")?
+                .extract::<bool>()?
+            {
+                let pop = arr.readonly();
+                let pop = pop.as_slice()?;
+                return detached(py, move || p.tell_f32(pop, returns).map_err(to_py));
+            }
+        }
         detached(py, move || inner.as_dyn_mut().tell(returns).map_err(to_py))
     }
 

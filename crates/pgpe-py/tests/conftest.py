@@ -12,12 +12,18 @@ ROOT = pathlib.Path(__file__).resolve().parents[3]
 
 @pytest.fixture(scope="session")
 def pgpe_cli():
-    """Runs the workspace's `pgpe` binary (built by cargo on first use) with arguments."""
-    if shutil.which("cargo") is None:
-        pytest.skip("cargo is not installed: no Rust binary to compare with")
+    """Runs the `pgpe` binary with arguments: $PGPE_BIN if set (CI points it at the one
+    it built), else the workspace's through `cargo run`."""
+    binary = os.environ.get("PGPE_BIN")
+    if binary:
+        prefix = [str(pathlib.Path(binary).resolve())]
+    elif shutil.which("cargo") is not None:
+        prefix = ["cargo", "run", "-q", "-p", "pgpe-cli", "--"]
+    else:
+        pytest.skip("neither PGPE_BIN nor cargo: no Rust binary to compare with")
 
     def run(*args):
-        cmd = ["cargo", "run", "-q", "-p", "pgpe-cli", "--", *map(str, args)]
+        cmd = [*prefix, *map(str, args)]
         done = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=dict(os.environ))
         assert done.returncode == 0, done.stderr
         return done.stdout

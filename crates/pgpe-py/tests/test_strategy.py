@@ -127,3 +127,19 @@ def test_strategy_defaults_list_every_field():
     assert d["kind"] == "pgpe" and d["learning_rate"] == 0.2 and d["samples"] == 2
     c = pgpe.strategy_defaults("pgpe", preset="clipup")
     assert c["optimizer"] == "clip_up" or c["optimizer"] != d["optimizer"]
+
+
+def test_f32_candidates_are_read_only_and_tell_gives_the_same_bits_either_way():
+    a = pgpe.PGPE(np.zeros(6), seed=2, samples=4, dtype=np.float32)
+    b = pgpe.PGPE(np.zeros(6), seed=2, samples=4, dtype=np.float32)
+    for _ in range(5):
+        x, y = a.ask(), b.ask()
+        assert not x.flags.writeable
+        with pytest.raises(ValueError):
+            x[0, 0] = 1.0
+        y.setflags(write=True)  # b's tell regenerates the pairs instead of reading them
+        f = quadratic(x.astype(np.float64))
+        a.tell(f)
+        b.tell(f)
+    np.testing.assert_array_equal(a.center, b.center)
+    np.testing.assert_array_equal(a.stdev, b.stdev)

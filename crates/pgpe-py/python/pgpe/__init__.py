@@ -32,8 +32,18 @@ __all__ = [
     "derive_episode_seed",
     "derive_run_seed",
     "init_params",
+    "make_controller",
     "__version__",
 ]
+
+
+def make_controller(policy, obs_dim, act_dim, params=None):
+    """A controller of the library (``policy``: a dict of the saved-file format, e.g.
+    ``{"kind": "linear", "bias": True, "output": "tanh"}``) for `obs_dim` observations and
+    `act_dim` outputs: ``act(obs)`` writes F_θ(obs), ``set_params``, ``reset``,
+    ``num_params``."""
+    p = None if params is None else np.ascontiguousarray(params, dtype=np.float64)
+    return _pgpe.Controller(settings_json(policy), int(obs_dim), int(act_dim), p)
 
 
 def strategy_defaults(kind="pgpe", **fields):

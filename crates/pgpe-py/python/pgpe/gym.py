@@ -349,13 +349,15 @@ def train(
     window=50,
     progress=None,
     env_kwargs=None,
+    callback=None,
     **fields,
 ):
     """Trains a controller with PGPE on the Gymnasium environment `env_id` (an id or a
     factory) for `episodes` episodes; `fields` are the strategy's settings (as
     ``pgpe.PGPE``; ``strategy="spsa"`` or ``"es"`` for the paper's comparison methods).
-    ``progress`` (default: when stderr is a terminal) shows a bar. Returns a
-    ``TrainResult``."""
+    ``progress`` (default: when stderr is a terminal) shows a bar; ``callback(record,
+    strategy)``, if given, sees each generation's history record and the strategy after
+    its tell. Returns a ``TrainResult``."""
     if not isinstance(episodes, (int, np.integer)) or episodes < 1:
         raise ValueError("invalid value for `episodes`: must be a positive integer")
     if not isinstance(workers, (int, np.integer)) or workers < 1:
@@ -425,6 +427,8 @@ def train(
                 }
             )
             bar.update(seen, _window_mean(recent), best)
+            if callback is not None:
+                callback(history[-1], strategy)
     finally:
         if pool is not None:
             pool.close()
