@@ -1,6 +1,6 @@
 //! # Controllers for Python loops
 //!
-//! [`PyController`] is a library controller ([`PolicySpec`]: linear, or a Jordan
+//! `PyController` is a library controller ([`PolicySpec`]: linear, or a Jordan
 //! network) with its parameters, acting on one observation at a time, so a Gymnasium
 //! loop plays exactly the controller a saved file (`pgpe train --save`) describes: the
 //! same parameter layout and the same arithmetic as the Rust episode loop. It writes the

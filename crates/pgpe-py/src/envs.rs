@@ -1,6 +1,6 @@
 //! # The benchmark tasks, stepped in Rust
 //!
-//! [`PyEnv`] is one environment of `pgpe-envs` built from its [`EnvConfig`] (the
+//! `PyEnv` is one environment of `pgpe-envs` built from its [`EnvConfig`] (the
 //! `env = { kind = …, … }` table of an experiment file, as keywords), with
 //! Gymnasium's reset/step: `reset(seed)` re-seeds the task's generator when a seed is
 //! given, `step(action)` clips the action to the box and returns

@@ -1,6 +1,6 @@
 //! # Experiments from Python
 //!
-//! [`run_experiment_text`] reads an experiment (the TOML of `pgpe run`, or the same
+//! `run_experiment_text` reads an experiment (the TOML of `pgpe run`, or the same
 //! table as JSON from a Python dict) into [`ExperimentConfig<EnvConfig>`], plays it with
 //! the GIL released, in memory or into an output folder as `pgpe run --out` does, and
 //! hands back its curves and runs as JSON for the Python side to turn into arrays.

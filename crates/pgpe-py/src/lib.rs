@@ -1,17 +1,17 @@
 //! # The Python module `pgpe._pgpe`
 //!
 //! The compiled half of the Python package `pgpe` (the Python half lives in
-//! `python/pgpe/`): ask/tell strategies on NumPy arrays ([`strategy`]), the benchmark
-//! tasks stepped in Rust ([`envs`]), controllers for Gymnasium loops ([`controller`]) and
-//! experiments from TOML ([`experiment`]).
+//! `python/pgpe/`): ask/tell strategies on NumPy arrays (`strategy`), the benchmark
+//! tasks stepped in Rust (`envs`), controllers for Gymnasium loops (`controller`) and
+//! experiments from TOML (`experiment`).
 //!
 //! Conventions at the boundary:
 //!
 //! * Settings arrive as a JSON object of the Python keywords and are read by the same
-//!   serde `Deserialize` the TOML files go through ([`config`]), so names, defaults and
+//!   serde `Deserialize` the TOML files go through (`config`), so names, defaults and
 //!   messages are the library's.
 //! * [`pgpe::Error::InvalidConfig`] becomes `ValueError` with the library's message
-//!   (which names the field); every call runs under [`guard`], so a Rust panic reaches
+//!   (which names the field); every call runs under `guard`, so a Rust panic reaches
 //!   Python as a `RuntimeError`, never as a crossing unwind.
 //! * Heavy calls (ask, tell, episodes, experiments) run with the GIL released.
 
@@ -58,7 +58,7 @@ pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
     }
 }
 
-/// [`guard`] with the GIL released around `f`.
+/// `guard` with the GIL released around `f`.
 pub(crate) fn detached<T: Send>(
     py: Python<'_>,
     f: impl FnOnce() -> PyResult<T> + Send,

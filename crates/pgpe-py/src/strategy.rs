@@ -1,6 +1,6 @@
 //! # Ask/tell on NumPy arrays
 //!
-//! [`PyStrategy`] is one strategy of the library (PGPE, SPSA, ES) with its generator and
+//! `PyStrategy` is one strategy of the library (PGPE, SPSA, ES) with its generator and
 //! its candidates. The generator is the one a Rust [`Run`] with the same seed gives its
 //! strategy, `rng_from_seed(derive_seed(seed, Strategy, 0))`, so the same seed and
 //! settings give the same arrays as the Rust library, bit for bit.
