@@ -17,11 +17,14 @@
 //! each episode, which a plain ask/tell loop cannot supply, so they are refused here.
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyUntypedArrayMethods};
+use pgpe::checkpoint::{self, Checkpoint};
 use pgpe::policy::ParamInit;
 use pgpe::population::Population;
 use pgpe::rng::{Rng, Stream, derive_seed};
-use pgpe::strategy::{Es, Numbers, Pgpe, PopulationMode, Spsa, Strategy, StrategyConfig};
-use pgpe::train::Run;
+use pgpe::strategy::{
+    Es, Numbers, Pgpe, PopulationMode, SavedStrategy, Spsa, Strategy, StrategyConfig,
+};
+use pgpe::train::{EpisodeSeeds, Run};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 
@@ -247,6 +250,54 @@ impl PyStrategy {
     /// The resolved settings (JSON, as `pgpe list` shows them).
     fn config_json(&self) -> PyResult<String> {
         serde_json::to_string(&self.config).map_err(|e| PyValueError::new_err(e.to_string()))
+    }
+
+    /// The complete state as the text of a run checkpoint file (`pgpe::checkpoint`:
+    /// `{"format", "tool", "checksum", "state"}`, the state holding the strategy's
+    /// `SavedStrategy` and the ChaCha8 generator, at generation 0 of run 0 with this
+    /// object's seed): loaded back, the strategy continues bit for bit.
+    fn state_json(&self) -> PyResult<String> {
+        let run = Run::new(0, self.seed);
+        let cp = Checkpoint {
+            run,
+            stage: 0,
+            seeds: EpisodeSeeds::Run,
+            earlier: Vec::new(),
+            progress: None,
+            strategy: self.inner.as_dyn().save(),
+            rng: self.rng.clone(),
+        };
+        checkpoint::to_text(&cp).map_err(to_py)
+    }
+
+    /// Replaces the whole state with one written by `state_json` (or a run checkpoint
+    /// of the same strategy kind); errors name the file's problem or `kind`.
+    fn load_state_json(&mut self, text: &str) -> PyResult<()> {
+        let cp = guard(|| {
+            checkpoint::from_text(std::path::Path::new("state_dict"), text).map_err(to_py)
+        })?;
+        let config = cp.strategy.config();
+        if config.kind() != self.config.kind() {
+            return Err(PyValueError::new_err(format!(
+                "invalid value for `kind`: the state is of {}, this strategy is {}",
+                config.kind(),
+                self.config.kind()
+            )));
+        }
+        let (inner, f32) = match cp.strategy {
+            SavedStrategy::Pgpe(p) => {
+                let f32 = p.config().numbers == Numbers::F32;
+                (Inner::Pgpe(Box::new(p)), f32)
+            }
+            other => (Inner::Other(other.into_strategy()), false),
+        };
+        self.inner = inner;
+        self.f32 = f32;
+        self.config = config;
+        self.rng = cp.rng;
+        self.seed = cp.run.seed;
+        self.last_f32 = None;
+        Ok(())
     }
 
     /// Mean σ, baseline, best return and effective sample size, where the strategy has

@@ -1,5 +1,7 @@
 """Ask/tell on NumPy: shapes, dtypes, determinism, and errors that name the field."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -143,3 +145,56 @@ def test_f32_candidates_are_read_only_and_tell_gives_the_same_bits_either_way():
         b.tell(f)
     np.testing.assert_array_equal(a.center, b.center)
     np.testing.assert_array_equal(a.stdev, b.stdev)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: pgpe.PGPE(np.zeros(4), seed=3, samples=4),
+        lambda: pgpe.PGPE(np.zeros(4), seed=3, preset="clipup", dtype=np.float32),
+        lambda: pgpe.PGPE(np.zeros(4), seed=3, optimizer="adam", sampling="plain", samples=3, reuse_window=3),
+        lambda: pgpe.SPSA(np.zeros(4), seed=3),
+        lambda: pgpe.ES(np.zeros(4), seed=3),
+    ],
+)
+def test_state_dict_round_trip_resumes_bitwise(make):
+    def steps(s, k):
+        out = []
+        for _ in range(k):
+            x = s.ask()
+            out.append(x.copy())
+            s.tell(quadratic(np.asarray(x, dtype=np.float64)))
+        return out
+
+    whole = make()
+    steps(whole, 7)
+    rest_whole = steps(whole, 5)
+
+    first = make()
+    steps(first, 7)
+    state = first.state_dict()
+    assert json.loads(state)["format"] == 1
+    resumed = make()  # a fresh object of the same kind, state replaced
+    resumed.load_state_dict(state)
+    rest = steps(resumed, 5)
+    for x, y in zip(rest, rest_whole):
+        np.testing.assert_array_equal(x, y)
+    np.testing.assert_array_equal(resumed.center, whole.center)
+
+
+def test_state_dict_between_ask_and_tell_and_its_errors():
+    a = pgpe.PGPE(np.zeros(3), seed=9)
+    x = a.ask()
+    b = pgpe.PGPE(np.zeros(3), seed=1)
+    b.load_state_dict(a.state_dict())
+    a.tell(quadratic(x))
+    b.tell(quadratic(x))
+    np.testing.assert_array_equal(a.center, b.center)
+    text = a.state_dict()
+    assert '"mu":[' in text
+    with pytest.raises(ValueError, match="checksum"):
+        b.load_state_dict(text.replace('"mu":[', '"mu":[1.5,', 1))
+    with pytest.raises(ValueError, match="`kind`"):
+        pgpe.SPSA(np.zeros(3)).load_state_dict(text)
+    with pytest.raises(TypeError):
+        b.load_state_dict(json.loads(text))

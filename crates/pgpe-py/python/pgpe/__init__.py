@@ -115,6 +115,23 @@ class Strategy:
         """The resolved settings (a dict, preset applied)."""
         return dict(self._config)
 
+    def state_dict(self):
+        """The complete state (settings, μ, σ, baseline, optimiser moments, the last ask,
+        the generator) as the JSON text of a Rust run checkpoint file (``{"format",
+        "tool", "checksum", "state"}``); ``load_state_dict`` of it continues bit for bit.
+        Keep it as text: the checksum covers the state's exact characters."""
+        return self._s.state_json()
+
+    def load_state_dict(self, state):
+        """Replaces the whole state with one from ``state_dict`` (text, or bytes; a
+        checkpoint of the same strategy kind)."""
+        if isinstance(state, (bytes, bytearray)):
+            state = state.decode("utf-8")
+        if not isinstance(state, str):
+            raise TypeError("load_state_dict takes the text state_dict() returned")
+        self._s.load_state_json(state)
+        self._config = json.loads(self._s.config_json())
+
     def stats(self):
         """Mean σ, baseline, best return and effective sample size (None where absent)."""
         keys = ("mean_sigma", "baseline", "best", "ess")
