@@ -200,7 +200,9 @@ impl PyStrategy {
                 .getattr("writeable")?
                 .extract::<bool>()?
             {
-                let pop = arr.readonly();
+                let pop = arr
+                    .try_readonly()
+                    .map_err(|e| PyValueError::new_err(e.to_string()))?;
                 let pop = pop.as_slice()?;
                 return detached(py, move || p.tell_f32(pop, returns).map_err(to_py));
             }

@@ -12,11 +12,13 @@ ask → play each candidate for one episode → tell, until the episode budget i
   chosen by giving ``hidden``), or a policy dict of the saved-file format. ``Box``
   actions: a tanh output scaled to the bounds, a = low + (y + 1)(high − low)/2 (where
   the bounds are finite; y itself where not); ``Discrete(n)``: argmax of n linear
-  outputs. On a ``pgpe/`` task the default is the paper's controller and its actions go
-  to the task as they are (the task clips them), as in Rust.
+  outputs. On a ``pgpe/`` task the default is the paper's controller, and every
+  controller's output goes to the task as it is (the task clips it), as in Rust, so a
+  saved file means the same to ``pgpe eval``.
 * ``obs_norm=True``: observations are standardised by running mean and standard
   deviation over every training step, frozen in the returned controller.
-* ``workers > 1`` plays a generation's candidates in that many processes.
+* ``workers > 1`` plays a generation's candidates in that many (spawned) processes; the
+  environment must then be an id or a picklable factory.
 * Files: ``result.save(path)`` writes the JSON of ``pgpe train --save`` (env,
   policy, seed, run, center, final_mean, episodes); ``load(path)`` reads it back.
 """
@@ -367,7 +369,9 @@ def train(
     env = _make(env_id, env_kwargs)
     obs_dim, act_dim, mapping = _dims(env)
     task = _pgpe_task(env)
-    raw = task is not None and policy is None
+    # a `pgpe/` task takes the controller's output as it is (it clips), as in Rust, so
+    # that a saved file means the same to `pgpe eval`
+    raw = task is not None
     spec = _policy_spec(policy, hidden, mapping[0] == "argmax", task if policy is None else None)
     probe = _pgpe.Controller(json.dumps(spec), obs_dim, act_dim)
     run_seed = derive_run_seed(int(seed), 0)
