@@ -1,11 +1,12 @@
 //! Fault injection through the binary: `pgpe run` killed (SIGKILL) at pseudo-random
 //! points — during generations, during checkpoint and run-file writes, during the final
-//! outputs — then `--resume`d writes the very bytes of an uninterrupted run, and a run
-//! that was checkpointed goes on from its checkpoint instead of its start.
+//! outputs — then `--resume`d (on one thread or two) writes the very bytes of an
+//! uninterrupted run, and a run that was checkpointed goes on from its checkpoint instead
+//! of its start.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
@@ -61,6 +62,17 @@ fn run_args<'a>(file: &'a str, out: &'a str, extra: &[&'a str]) -> Vec<&'a str> 
     let mut args = vec!["run", file, "--out", out, "--quiet"];
     args.extend_from_slice(extra);
     args
+}
+
+/// `pgpe run FILE --out OUT` in the background, silent.
+fn spawn(file: &str, out: &str) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_pgpe"))
+        .args(run_args(file, out, &[]))
+        .current_dir(repo_root())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
 }
 
 /// (arm, run, generation) of every checkpoint in `runs/`.
@@ -129,13 +141,7 @@ fn killed_at_random_points_a_resumed_run_writes_the_bytes_of_an_uninterrupted_on
     for (i, ms) in kill_points(5, full_ms.max(20)).into_iter().enumerate() {
         let dir = tmp.path().join(format!("killed{i}"));
         let out = dir.to_str().unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_pgpe"))
-            .args(run_args(&file, out, &[]))
-            .current_dir(repo_root())
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = spawn(&file, out);
         std::thread::sleep(Duration::from_millis(ms));
         child.kill().unwrap(); // SIGKILL: no chance to clean up
         child.wait().unwrap();
@@ -146,8 +152,10 @@ fn killed_at_random_points_a_resumed_run_writes_the_bytes_of_an_uninterrupted_on
             .count();
         // a kill before the store exists leaves nothing to resume: start afresh then
         let resume = dir.join("runs/experiment.json").is_file();
-        let extra: &[&str] = if resume { &["--resume"] } else { &["--force"] };
-        ok(&pgpe(&run_args(&file, out, extra)));
+        let start = if resume { "--resume" } else { "--force" };
+        // the first part ran on every core; every other resume on one thread
+        let threads = if i % 2 == 0 { "1" } else { "2" };
+        ok(&pgpe(&run_args(&file, out, &[start, "--threads", threads])));
         assert!(outputs(&dir) == want, "kill after {ms} ms: outputs differ");
         // a checkpointed run went on from its checkpoint: its first log line after the
         // resume is the checkpoint's generation, not generation 0
@@ -182,13 +190,7 @@ fn an_edited_checkpoint_is_refused_naming_the_file() {
     let dir = tmp.path().join("edited");
     let out = dir.to_str().unwrap();
     // play until a checkpoint exists, then stop the process
-    let mut child = Command::new(env!("CARGO_BIN_EXE_pgpe"))
-        .args(run_args(&file, out, &[]))
-        .current_dir(repo_root())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn(&file, out);
     let clock = Instant::now();
     while checkpoints(&dir).is_empty() && clock.elapsed() < Duration::from_secs(60) {
         std::thread::sleep(Duration::from_millis(2));

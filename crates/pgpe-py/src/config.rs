@@ -78,6 +78,8 @@ pub(crate) fn strategy_config(kind: &str, fields_json: &str) -> PyResult<Strateg
         StrategyConfig::Es(c) => c.validate(),
         StrategyConfig::Reinforce(c) => c.validate(),
         StrategyConfig::Enac(c) => c.validate(),
+        StrategyConfig::Snes(c) => c.validate(),
+        StrategyConfig::Cmaes(c) => c.validate(),
     }
     .map_err(crate::to_py)?;
     Ok(cfg)

@@ -22,7 +22,7 @@ use pgpe::policy::ParamInit;
 use pgpe::population::Population;
 use pgpe::rng::{Rng, Stream, derive_seed};
 use pgpe::strategy::{
-    Es, Numbers, Pgpe, PopulationMode, SavedStrategy, Spsa, Strategy, StrategyConfig,
+    CmaEs, Es, Numbers, Pgpe, PopulationMode, SavedStrategy, Snes, Spsa, Strategy, StrategyConfig,
 };
 use pgpe::train::{EpisodeSeeds, Run};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -107,6 +107,12 @@ impl PyStrategy {
             }
             StrategyConfig::Es(c) => {
                 Inner::Other(Box::new(Es::new(c.clone(), center).map_err(to_py)?))
+            }
+            StrategyConfig::Snes(c) => {
+                Inner::Other(Box::new(Snes::new(c.clone(), center).map_err(to_py)?))
+            }
+            StrategyConfig::Cmaes(c) => {
+                Inner::Other(Box::new(CmaEs::new(c.clone(), center).map_err(to_py)?))
             }
             StrategyConfig::Reinforce(_) | StrategyConfig::Enac(_) => {
                 return Err(PyValueError::new_err(format!(

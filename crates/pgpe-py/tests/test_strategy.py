@@ -155,6 +155,8 @@ def test_f32_candidates_are_read_only_and_tell_gives_the_same_bits_either_way():
         lambda: pgpe.PGPE(np.zeros(4), seed=3, optimizer="adam", sampling="plain", samples=3, reuse_window=3),
         lambda: pgpe.SPSA(np.zeros(4), seed=3),
         lambda: pgpe.ES(np.zeros(4), seed=3),
+        lambda: pgpe.SNES(np.zeros(4), seed=3),
+        lambda: pgpe.CMAES(np.zeros(4), seed=3),
     ],
 )
 def test_state_dict_round_trip_resumes_bitwise(make):

@@ -3,8 +3,8 @@
 * ``pgpe.PGPE(center, *, seed=0, preset="paper", dtype=np.float64, minimize=False,
   **fields)``: ask/tell on NumPy arrays, every field of the Rust ``PgpeConfig`` a
   keyword (``pgpe.strategy_defaults("pgpe")`` lists them with their defaults).
-  ``pgpe.SPSA`` and ``pgpe.ES`` are the paper's comparison methods under the same
-  interface.
+  ``pgpe.SPSA`` and ``pgpe.ES`` (the paper's comparison methods), ``pgpe.SNES`` and
+  ``pgpe.CMAES`` under the same interface.
 * ``pgpe.gym.train(env_id, *, episodes, …)``: PGPE on any Gymnasium environment.
 * ``pgpe.envs``: the paper's tasks as Gymnasium environments (``pgpe/ShipSteering-v0``,
   …), registered when Gymnasium is installed.
@@ -25,6 +25,8 @@ __all__ = [
     "PGPE",
     "SPSA",
     "ES",
+    "SNES",
+    "CMAES",
     "Strategy",
     "strategy_defaults",
     "run_experiment",
@@ -66,7 +68,7 @@ class Strategy:
 
     def __init__(self, center, *, seed=0, minimize=False, **fields):
         if self.kind is None:
-            raise TypeError("use pgpe.PGPE, pgpe.SPSA or pgpe.ES")
+            raise TypeError("use pgpe.PGPE, pgpe.SPSA, pgpe.ES, pgpe.SNES or pgpe.CMAES")
         if isinstance(center, (int, np.integer)) and not isinstance(center, bool):
             center = np.zeros(int(center))
         center = np.ascontiguousarray(center, dtype=np.float64)
@@ -172,6 +174,20 @@ class ES(Strategy):
     ``EsConfig``'s fields as keywords."""
 
     kind = "es"
+
+
+class SNES(Strategy):
+    """Separable natural evolution strategy (Schaul et al. 2011), PGPE's closest
+    relative; the Rust ``SnesConfig``'s fields as keywords."""
+
+    kind = "snes"
+
+
+class CMAES(Strategy):
+    """CMA-ES (Hansen's tutorial, positive weights); the Rust ``CmaEsConfig``'s fields as
+    keywords."""
+
+    kind = "cmaes"
 
 
 class ExperimentResult:
