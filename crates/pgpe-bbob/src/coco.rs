@@ -7,8 +7,9 @@
 //!
 //! COCO writes its results under `exdata/` of the working directory; the observer's
 //! `result_folder` is therefore a path relative to `exdata/` that climbs to the root and
-//! descends to the job's folder (COCO creates `exdata/` on the way, and it is removed
-//! again if it was created here and is empty).
+//! descends to the job's folder. COCO makes only the last folder of that path, so
+//! `exdata/` and the job folder's parents are made first; the caller removes an `exdata/`
+//! it did not find there before (worker processes share it while they run).
 
 use std::path::{Component, Path};
 
@@ -59,7 +60,12 @@ pub fn run_job(cfg: &BbobConfig, job: &Job, out: &Path) -> Result<Vec<ProblemRes
         ));
     }
     let cwd = std::env::current_dir().map_err(|e| Error::io(".", e))?;
-    let made_exdata = !cwd.join("exdata").exists();
+    // COCO makes only the last folder of its path, and its path starts at `exdata/`
+    let exdata = cwd.join("exdata");
+    std::fs::create_dir_all(&exdata).map_err(|e| Error::io(&exdata, e))?;
+    if let Some(parent) = folder.parent() {
+        std::fs::create_dir_all(parent).map_err(|e| Error::io(parent, e))?;
+    }
     let instances: Vec<String> = cfg
         .selection
         .instances
@@ -116,10 +122,6 @@ pub fn run_job(cfg: &BbobConfig, job: &Job, out: &Path) -> Result<Vec<ProblemRes
     }
     drop(observer);
     drop(suite);
-    if made_exdata {
-        // only if empty: another writer may be using it
-        let _ = std::fs::remove_dir(cwd.join("exdata"));
-    }
     Ok(results)
 }
 

@@ -62,11 +62,18 @@ fn config(functions: &str, dims: &str, instances: &str, budget: u64, arms: &[&st
     }
 }
 
+/// Every job of `cfg` into `out`; an `exdata/` COCO needed here goes again (as
+/// `pgpe bbob` removes it).
 fn run_all(cfg: &BbobConfig, out: &Path) {
+    let exdata = Path::new("exdata");
+    let had = exdata.exists();
     for job in cfg.jobs() {
         let results = run_job(cfg, &job, out).unwrap();
         assert_eq!(results.len(), cfg.selection.instances.len());
         write_job(out, cfg, &job, &results).unwrap();
+    }
+    if !had {
+        let _ = std::fs::remove_dir(exdata);
     }
 }
 

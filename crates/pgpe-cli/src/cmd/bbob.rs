@@ -172,6 +172,12 @@ mod imp {
         std::fs::create_dir_all(&args.out)
             .with_context(|| format!("--out: {}", args.out.display()))?;
         let out = args.out.canonicalize().context("--out")?;
+        // COCO's paths start at `exdata/` of the working directory: one made for this run
+        // goes when every worker is done (if empty)
+        let exdata = std::env::current_dir()
+            .context("the working directory")?
+            .join("exdata");
+        let had_exdata = exdata.exists();
         let started = Instant::now();
         let jobs = cfg.jobs().len();
         let bar = progress_bar(jobs as u64, args.quiet, "jobs");
@@ -234,6 +240,9 @@ mod imp {
             })?;
         }
         bar.finish_and_clear();
+        if !had_exdata {
+            let _ = std::fs::remove_dir(&exdata);
+        }
         let summary = finish(&out, cfg)?;
         let seconds = started.elapsed().as_secs_f64();
         outln!(
