@@ -96,6 +96,19 @@ pub fn cells(problems: &[ProblemResult]) -> Vec<Cell> {
     out
 }
 
+/// The problems of dimension `dim` whose functions pass `keep`; none if there are none.
+fn chosen(
+    problems: &[ProblemResult],
+    dim: usize,
+    keep: impl Fn(usize) -> bool,
+) -> Option<Vec<&ProblemResult>> {
+    let chosen: Vec<&ProblemResult> = problems
+        .iter()
+        .filter(|p| p.dim == dim && keep(p.function))
+        .collect();
+    (!chosen.is_empty()).then_some(chosen)
+}
+
 /// The fraction of (function, instance, target) triples of the problems in dimension
 /// `dim` whose functions pass `keep`, reached within `evals` evaluations; none if there
 /// are no such problems.
@@ -105,13 +118,7 @@ pub fn fraction_within(
     keep: impl Fn(usize) -> bool,
     evals: f64,
 ) -> Option<f64> {
-    let chosen: Vec<&ProblemResult> = problems
-        .iter()
-        .filter(|p| p.dim == dim && keep(p.function))
-        .collect();
-    if chosen.is_empty() {
-        return None;
-    }
+    let chosen = chosen(problems, dim, keep)?;
     let reached: usize = chosen
         .iter()
         .map(|p| {
@@ -136,14 +143,7 @@ pub fn ecdf(
     group: Option<Group>,
     budget: u64,
 ) -> Option<Vec<(f64, f64)>> {
-    let keep = |f: usize| group.is_none_or(|g| Group::of(f) == g);
-    let chosen: Vec<&ProblemResult> = problems
-        .iter()
-        .filter(|p| p.dim == dim && keep(p.function))
-        .collect();
-    if chosen.is_empty() {
-        return None;
-    }
+    let chosen = chosen(problems, dim, |f| group.is_none_or(|g| Group::of(f) == g))?;
     let total = (NUM_TARGETS * chosen.len()) as f64;
     let mut times: Vec<u64> = chosen
         .iter()

@@ -11,7 +11,10 @@
 
 use std::path::{Path, PathBuf};
 
-use super::store::{checkpoint_file_name, is_checkpoint_file, read_checkpoints};
+use super::store::{
+    CHECKPOINT_PREFIX, checkpoint_file_name, count_files, is_checkpoint_file, read_checkpoints,
+    remove_files,
+};
 use super::write_atomic;
 use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::observe::Observer;
@@ -39,7 +42,7 @@ impl CheckpointDir {
     pub fn create(out: &Path, every: CheckpointEvery, identity: &str) -> Result<Self> {
         let dir = out.join(CHECKPOINTS_DIR);
         std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-        remove_checkpoints(&dir)?;
+        remove_files(&dir, is_checkpoint_file)?;
         write_atomic(&dir.join(IDENTITY), identity)?;
         Ok(CheckpointDir { dir, every })
     }
@@ -51,13 +54,7 @@ impl CheckpointDir {
     /// `--resume` or replace them with `--force`), or a file.
     pub fn create_new(out: &Path, every: CheckpointEvery, identity: &str) -> Result<Self> {
         let dir = out.join(CHECKPOINTS_DIR);
-        let held = match std::fs::read_dir(&dir) {
-            Ok(entries) => entries
-                .filter_map(|e| e.ok())
-                .filter(|e| e.file_name().to_str().is_some_and(is_checkpoint_file))
-                .count(),
-            Err(_) => 0,
-        };
+        let held = count_files(&dir, CHECKPOINT_PREFIX)?;
         if held > 0 {
             let why = format!(
                 "holds {held} checkpoints: finish them with --resume or replace them with --force"
@@ -108,28 +105,13 @@ impl CheckpointDir {
     ///
     /// Errors: [`Error::Io`] naming a file that cannot be removed.
     pub fn finish(self) -> Result<()> {
-        remove_checkpoints(&self.dir)?;
+        remove_files(&self.dir, is_checkpoint_file)?;
         let identity = self.dir.join(IDENTITY);
         std::fs::remove_file(&identity).map_err(|e| Error::io(&identity, e))?;
         // other files of the user's stay, and the folder with them
         let _ = std::fs::remove_dir(&self.dir);
         Ok(())
     }
-}
-
-/// Removes the checkpoint files (and their temporaries) of `dir`.
-fn remove_checkpoints(dir: &Path) -> Result<()> {
-    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
-        let path = entry.map_err(|e| Error::io(dir, e))?.path();
-        let hit = path
-            .file_name()
-            .and_then(|n| n.to_str())
-            .is_some_and(is_checkpoint_file);
-        if hit && path.is_file() {
-            std::fs::remove_file(&path).map_err(|e| Error::io(&path, e))?;
-        }
-    }
-    Ok(())
 }
 
 impl Observer for CheckpointDir {

@@ -402,7 +402,7 @@ impl RunStore {
 }
 
 /// The start of a checkpoint's file name: `checkpoint-a{arm}-r{run}.json`.
-const CHECKPOINT_PREFIX: &str = "checkpoint-a";
+pub(crate) const CHECKPOINT_PREFIX: &str = "checkpoint-a";
 
 /// The name of the checkpoint file of run `run` of arm `arm` in a store folder:
 /// `checkpoint-a{arm}-r{run}.json`.
@@ -458,7 +458,7 @@ pub fn run_file_name(arm: usize, run: usize) -> String {
 ///
 /// Errors: [`Error::Io`] naming the folder when it cannot be read.
 pub fn saved_runs(out: &Path) -> Result<usize> {
-    count_files(out, "a")
+    count_files(&out.join(RUNS_DIR), "a")
 }
 
 /// How many checkpoint files (`checkpoint-a{arm}-r{run}.json`) `out/runs/` holds (0 when
@@ -466,18 +466,17 @@ pub fn saved_runs(out: &Path) -> Result<usize> {
 ///
 /// Errors: [`Error::Io`] naming the folder when it cannot be read.
 pub fn saved_checkpoints(out: &Path) -> Result<usize> {
-    count_files(out, CHECKPOINT_PREFIX)
+    count_files(&out.join(RUNS_DIR), CHECKPOINT_PREFIX)
 }
 
-/// How many files `out/runs/{prefix}{arm}-r{run}.json` there are.
-fn count_files(out: &Path, prefix: &str) -> Result<usize> {
-    let dir = out.join(RUNS_DIR);
+/// How many files `dir/{prefix}{arm}-r{run}.json` there are (0 when `dir` does not exist).
+pub(crate) fn count_files(dir: &Path, prefix: &str) -> Result<usize> {
     if !dir.is_dir() {
         return Ok(0);
     }
     let mut n = 0;
-    for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
-        let entry = entry.map_err(|e| Error::io(&dir, e))?;
+    for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
+        let entry = entry.map_err(|e| Error::io(dir, e))?;
         let file = entry.file_type().is_ok_and(|t| t.is_file());
         if file && arm_run(&entry.file_name().to_string_lossy(), prefix).is_some() {
             n += 1;
@@ -530,7 +529,7 @@ fn is_leftover(name: &str) -> bool {
 }
 
 /// Removes the files of the store folder `dir` whose names satisfy `remove`.
-fn remove_files(dir: &Path, remove: impl Fn(&str) -> bool) -> Result<()> {
+pub(crate) fn remove_files(dir: &Path, remove: impl Fn(&str) -> bool) -> Result<()> {
     for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
         let path = entry.map_err(|e| Error::io(dir, e))?.path();
         let hit = path
