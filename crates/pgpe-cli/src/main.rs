@@ -76,6 +76,9 @@ enum Command {
     /// The strategies on COCO's bbob suite: COCO's data for cocopp, a summary, ECDF
     /// pictures (needs the cargo feature `bbob`).
     Bbob(Box<cmd::bbob::BbobArgs>),
+    /// Play the episodes of distributed runs (`run`/`train` with `--nats`) from a NATS
+    /// JetStream queue, until stopped.
+    Worker(cmd::worker::WorkerArgs),
 }
 
 /// Restores the default action of SIGPIPE (Rust ignores it, so a closed pipe such as
@@ -150,6 +153,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cmd::eval::run(args),
         Command::Bench(args) => cmd::bench::run(args),
         Command::Bbob(args) => cmd::bbob::run(*args),
+        Command::Worker(args) => cmd::worker::run(args),
     };
     match result.and_then(|()| flush_stdout()) {
         Ok(()) => ExitCode::SUCCESS,

@@ -129,6 +129,14 @@ pub enum Error {
         #[source]
         source: Box<Error>,
     },
+    /// Episodes played elsewhere (another process or machine) could not be had: the
+    /// message system failed for longer than the caller allows, or a worker answered
+    /// with something that does not fit the task.
+    #[error("distributed evaluation: {message}")]
+    Distributed {
+        /// What failed, in one line.
+        message: String,
+    },
     /// Plotting failed.
     #[error("plot {}: {message}", path.display())]
     Plot {

@@ -10,6 +10,7 @@ pub mod render;
 pub mod run;
 pub mod status;
 pub mod train;
+pub mod worker;
 
 use std::io::IsTerminal;
 

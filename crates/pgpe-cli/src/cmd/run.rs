@@ -9,11 +9,13 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
+use pgpe::eval::{Local, MakeEvaluator};
 use pgpe::observe::Progress;
-use pgpe::output::{Start, run_in_folder};
+use pgpe::output::{Start, run_in_folder_with};
 use pgpe_envs::curriculum::{CurriculumConfig, run_curriculum, total_episodes};
 
 use super::Bar;
+use super::worker::{CoordinatorFlags, job_name};
 use crate::config::{Experiment, load_experiment};
 
 /// Arguments of `pgpe run`.
@@ -59,6 +61,11 @@ pub struct RunArgs {
     /// overrides the file's `checkpoint_every` (default: every 60 s of a run).
     #[arg(long, value_name = "EVERY", value_parser = parse_every)]
     checkpoint_every: Option<CheckpointEvery>,
+    /// Play the episodes on `pgpe worker`s through this NATS server (the outputs are
+    /// the bytes of a local run); --threads then counts runs in flight (default: every
+    /// run, at most 64).
+    #[command(flatten)]
+    dist: CoordinatorFlags,
 }
 
 fn parse_every(text: &str) -> std::result::Result<CheckpointEvery, String> {
@@ -110,7 +117,25 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
     let start = start_of(args);
     let bar = Bar::runs(args.quiet);
     let clock = std::time::Instant::now();
-    let done = super::with_threads(args.threads, || run_in_folder(out, cfg, start, &bar))?;
+    // the job's name leaves out what a resume may change
+    let settings = pgpe::experiment::ExperimentConfig {
+        log: None,
+        checkpoint_every: None,
+        ..cfg.clone()
+    };
+    let coordinator = args.dist.connect(&job_name(&cfg.name, &settings)?)?;
+    let (evaluators, threads): (&dyn MakeEvaluator<_>, _) = match &coordinator {
+        // each run in flight waits on its workers: many runs keep them busy
+        Some(c) => (
+            c,
+            args.threads
+                .or(Some((cfg.runs * cfg.arms.len()).clamp(1, 64))),
+        ),
+        None => (&Local, args.threads),
+    };
+    let done = super::with_threads(threads, || {
+        run_in_folder_with(out, cfg, start, &bar, evaluators)
+    })?;
     bar.finish();
     let done = match done {
         Err(pgpe::Error::Stopped { dir, source }) => {
@@ -175,6 +200,9 @@ fn curriculum_run(
     out: &Path,
 ) -> Result<()> {
     let file = args.file.display();
+    if args.dist.nats.nats.is_some() {
+        anyhow::bail!("--nats: a curriculum plays on this machine only (drop --nats)");
+    }
     c.stages(cfg).with_context(|| file.to_string())?;
     // Fail on an unwritable folder before spending the compute.
     std::fs::create_dir_all(out).with_context(|| format!("--out {}", out.display()))?;

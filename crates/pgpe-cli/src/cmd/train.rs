@@ -10,7 +10,7 @@ use std::time::Instant;
 use anyhow::{Context, Result};
 use clap::Args;
 use pgpe::env::MakeEnv as _;
-use pgpe::eval::RayonEvaluator;
+use pgpe::eval::{Evaluator, RayonEvaluator};
 use pgpe::experiment::{RunResult, run_one};
 use pgpe::observe::JsonLog;
 use pgpe::output::SavedController;
@@ -58,6 +58,10 @@ pub struct TrainArgs {
     /// return, mean σ, centre norm, seconds) to FILE.
     #[arg(long, value_name = "FILE")]
     log: Option<PathBuf>,
+    /// Play the episodes on `pgpe worker`s through this NATS server (the result is the
+    /// same bytes).
+    #[command(flatten)]
+    dist: super::worker::CoordinatorFlags,
 }
 
 /// Trains and prints the result.
@@ -71,7 +75,16 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     super::check_threads(args.threads)?;
     let cfg = experiment_from_flags(&flags)?;
-    let mut evaluator = RayonEvaluator::new(Arc::new(cfg.env.clone()), cfg.policy.clone())?;
+    let coordinator = args
+        .dist
+        .connect(&super::worker::job_name("train", &cfg)?)?;
+    let mut evaluator: Box<dyn Evaluator> = match &coordinator {
+        Some(c) => Box::new(c.evaluator(&cfg.env, &cfg.policy)?),
+        None => Box::new(RayonEvaluator::new(
+            Arc::new(cfg.env.clone()),
+            cfg.policy.clone(),
+        )?),
+    };
     let bar = super::Bar::episodes(cfg.episodes, args.quiet || args.json);
     let log = match &args.log {
         Some(path) => Some(JsonLog::create(path, cfg.labels()).context("--log")?),
@@ -79,8 +92,8 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     let start = Instant::now();
     let history = super::with_threads(args.threads, || match &log {
-        Some(log) => run_one(&cfg, 0, 0, &mut evaluator, &(&bar, log)),
-        None => run_one(&cfg, 0, 0, &mut evaluator, &bar),
+        Some(log) => run_one(&cfg, 0, 0, evaluator.as_mut(), &(&bar, log)),
+        None => run_one(&cfg, 0, 0, evaluator.as_mut(), &bar),
     })??;
     bar.finish();
     if let Some(log) = log {

@@ -288,6 +288,35 @@ impl Worker {
     }
 }
 
+/// Makes the evaluator each run plays a stage with: [`Local`] (the run's own thread)
+/// unless the caller sends the episodes elsewhere (another machine, a message queue).
+/// Whatever it makes must give the returns a [`SequentialEvaluator`] gives for the same
+/// population and seeds, so where the episodes play never changes a result.
+pub trait MakeEvaluator<E: ?Sized>: Sync {
+    /// The evaluator of `run` for environments of `env` with the controller `policy`.
+    fn make_evaluator(
+        &self,
+        env: &E,
+        policy: &PolicySpec,
+        run: crate::run::Run,
+    ) -> Result<Box<dyn Evaluator>>;
+}
+
+/// Every run plays its episodes on its own thread ([`SequentialEvaluator`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Local;
+
+impl<E: MakeEnv> MakeEvaluator<E> for Local {
+    fn make_evaluator(
+        &self,
+        env: &E,
+        policy: &PolicySpec,
+        _run: crate::run::Run,
+    ) -> Result<Box<dyn Evaluator>> {
+        Ok(Box::new(SequentialEvaluator::new(env, policy)?))
+    }
+}
+
 /// One environment and one policy, candidates in order on the calling thread.
 pub struct SequentialEvaluator {
     worker: Worker,

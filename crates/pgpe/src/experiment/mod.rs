@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::env::{Env, MakeEnv};
-use crate::eval::{Evaluator, SequentialEvaluator};
+use crate::eval::{Evaluator, Local, MakeEvaluator};
 use crate::history::RunHistory;
 use crate::observe::{ExperimentDone, Observer, RunDone, StageDone};
 use crate::policy::{ParamInit, PolicySpec};
@@ -360,7 +360,19 @@ pub fn resume_experiment<E: MakeEnv + Clone>(
     resume: impl Into<Resume>,
     observer: &dyn Observer,
 ) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
-    let mut results = run_stages(cfg, &[cfg.stage()], resume, observer)?;
+    resume_experiment_with(cfg, resume, observer, &Local)
+}
+
+/// [`resume_experiment`] with the episodes played by the evaluators `evaluators` makes
+/// (one per run; [`Local`] is what [`resume_experiment`] uses). The result is the same
+/// for any evaluators that keep [`MakeEvaluator`]'s promise.
+pub fn resume_experiment_with<E: MakeEnv + Clone>(
+    cfg: &ExperimentConfig<E>,
+    resume: impl Into<Resume>,
+    observer: &dyn Observer,
+    evaluators: &dyn MakeEvaluator<E>,
+) -> std::result::Result<ExperimentResult, Box<ExperimentFailure>> {
+    let mut results = run_stages_with(cfg, &[cfg.stage()], resume, observer, evaluators)?;
     Ok(results.remove(0))
 }
 
@@ -385,6 +397,18 @@ pub fn run_stages<E: MakeEnv + Clone>(
     stages: &[Stage<E>],
     resume: impl Into<Resume>,
     observer: &dyn Observer,
+) -> std::result::Result<Vec<ExperimentResult>, Box<ExperimentFailure>> {
+    run_stages_with(cfg, stages, resume, observer, &Local)
+}
+
+/// [`run_stages`] with the episodes played by the evaluators `evaluators` makes, one
+/// per run and stage ([`Local`] is what [`run_stages`] uses).
+pub fn run_stages_with<E: MakeEnv + Clone>(
+    cfg: &ExperimentConfig<E>,
+    stages: &[Stage<E>],
+    resume: impl Into<Resume>,
+    observer: &dyn Observer,
+    evaluators: &dyn MakeEvaluator<E>,
 ) -> std::result::Result<Vec<ExperimentResult>, Box<ExperimentFailure>> {
     let Resume {
         finished,
@@ -458,7 +482,7 @@ pub fn run_stages<E: MakeEnv + Clone>(
                 let (arm, run) = (*job / cfg.runs, *job % cfg.runs);
                 let next = stages.get(k + 1).map(|s| s.seeds);
                 let at = Place { k, arm, run, next };
-                let played = play_stage(cfg, stage, at, learner, checkpoint, observer);
+                let played = play_stage(cfg, stage, at, learner, checkpoint, observer, evaluators);
                 let d = done.fetch_add(1, Ordering::Relaxed) + 1;
                 let outcome = played.map(|history| RunResult { arm, history });
                 let saved = outcome.as_ref().ok().and_then(|r| {
@@ -574,6 +598,7 @@ fn play_stage<E: MakeEnv>(
     learner: &mut Option<Learner>,
     checkpoint: &mut Option<Checkpoint>,
     observer: &dyn Observer,
+    evaluators: &dyn MakeEvaluator<E>,
 ) -> Result<RunHistory> {
     if let Some(c) = checkpoint.as_ref().filter(|c| c.stage > at.k) {
         return Ok(c.earlier[at.k].clone());
@@ -587,8 +612,8 @@ fn play_stage<E: MakeEnv>(
     };
     learner.stage = at.k;
     learner.seeds = stage.seeds;
-    let mut evaluator = SequentialEvaluator::new(&stage.env, &cfg.policy)?;
-    let history = train(learner, &mut evaluator, &stage.train, observer)?;
+    let mut evaluator = evaluators.make_evaluator(&stage.env, &cfg.policy, learner.run)?;
+    let history = train(learner, evaluator.as_mut(), &stage.train, observer)?;
     learner.earlier.push(history.clone());
     let wants = observer
         .checkpoint_every()
@@ -716,6 +741,7 @@ mod tests {
     use std::sync::Mutex;
 
     use super::*;
+    use crate::eval::SequentialEvaluator;
     use crate::testing::Quadratic;
 
     fn config() -> ExperimentConfig<Quadratic> {

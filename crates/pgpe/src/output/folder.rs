@@ -20,7 +20,8 @@ use super::{
 };
 use crate::checkpoint::{Checkpoint, CheckpointEvery};
 use crate::env::MakeEnv;
-use crate::experiment::{ExperimentConfig, ExperimentResult, Resume, resume_experiment};
+use crate::eval::{Local, MakeEvaluator};
+use crate::experiment::{ExperimentConfig, ExperimentResult, Resume, resume_experiment_with};
 use crate::observe::{JsonLog, Observer, RunDone};
 use crate::{Error, Result};
 
@@ -67,6 +68,18 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
     cfg: &ExperimentConfig<E>,
     start: Start,
     observer: &dyn Observer,
+) -> Result<FolderRun> {
+    run_in_folder_with(out, cfg, start, observer, &Local)
+}
+
+/// [`run_in_folder`] with the episodes played by the evaluators `evaluators` makes (one
+/// per run; [`Local`] is what [`run_in_folder`] uses): the folder's files are the same.
+pub fn run_in_folder_with<E: MakeEnv + Clone + Serialize>(
+    out: &Path,
+    cfg: &ExperimentConfig<E>,
+    start: Start,
+    observer: &dyn Observer,
+    evaluators: &dyn MakeEvaluator<E>,
 ) -> Result<FolderRun> {
     cfg.validate()?;
     let log = log_path(out, cfg);
@@ -118,8 +131,8 @@ pub fn run_in_folder<E: MakeEnv + Clone + Serialize>(
         .map(|path| JsonLog::open(&path, cfg.labels(), start == Start::Resume))
         .transpose()?;
     let outcome = match &log {
-        Some(log) => resume_experiment(cfg, resume, &(&store, (log, observer))),
-        None => resume_experiment(cfg, resume, &(&store, observer)),
+        Some(log) => resume_experiment_with(cfg, resume, &(&store, (log, observer)), evaluators),
+        None => resume_experiment_with(cfg, resume, &(&store, observer), evaluators),
     };
     // the outputs first: a log that cannot be written loses nothing else
     let logged = log.map(JsonLog::finish).transpose();

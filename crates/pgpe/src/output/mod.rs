@@ -58,7 +58,7 @@ pub use best::{best_file_name, best_run, save_best_runs};
 pub use checkpoints::{CHECKPOINTS_DIR, CheckpointDir};
 pub use complete::Gap;
 pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
-pub use folder::{FolderRun, Start, log_path, run_in_folder};
+pub use folder::{FolderRun, Start, log_path, run_in_folder, run_in_folder_with};
 pub use json::{Summary, SummaryArm, write_summary_json};
 #[cfg(feature = "plot")]
 pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};

@@ -1,0 +1,779 @@
+//! # The coordinator: one evaluator per run, its episodes played by workers
+//!
+//! The coordinator owns the strategy and every random draw, as a local run does; only
+//! the episodes move. [`Coordinator`] implements [`MakeEvaluator`], so an experiment,
+//! a resumed one or `pgpe train` plays through it unchanged. Each generation a
+//! [`NatsEvaluator`]:
+//!
+//! 1. cuts the population into tasks of `batch` candidates (their rows in the message,
+//!    or, for a streamed population or rows too large for a message, the population
+//!    stored once in the object store and a range of it);
+//! 2. publishes them on `pgpe.tasks.<job>` and waits for JetStream's acknowledgement
+//!    (retrying while the server is away, up to `patience`);
+//! 3. reads replies on its own subject until every task has one: a reply to another
+//!    generation or a second reply to a task (a redelivery after a slow
+//!    acknowledgement) is ignored, a reply that does not fit its task is an error;
+//! 4. writes the returns (and score rows) in candidate order and returns, so the
+//!    strategy's tell sees exactly what a local evaluator would have given it.
+//!
+//! A worker killed with tasks in hand never acknowledges them; after `ack_wait`
+//! JetStream hands them to another worker. A coordinator started for the same `job`
+//! removes the tasks a killed predecessor left in the queue.
+
+use std::collections::HashSet;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use async_nats::jetstream::consumer::{self, pull};
+use async_nats::jetstream::object_store::ObjectStore;
+use async_nats::jetstream::{self, stream};
+use futures_util::StreamExt;
+use pgpe::env::MakeEnv;
+use pgpe::eval::{Evaluator, MakeEvaluator};
+use pgpe::policy::PolicySpec;
+use pgpe::population::Population;
+use pgpe::run::Run;
+use pgpe::{Error, Result};
+use serde::Serialize;
+
+use crate::connect::{NatsOptions, connect};
+use crate::wire::{self, Candidates, Reply, Setup, Task, TaskId};
+
+/// The coordinator's knobs. `Default` is what `pgpe run --nats` uses.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tuning {
+    /// Candidates per task (default: 8). Larger tasks cost fewer messages; smaller ones
+    /// spread a generation over more workers.
+    pub batch: usize,
+    /// How long a worker may hold a task without a word before JetStream hands it to
+    /// another (default: 30 s). Workers report progress on long tasks, so this bounds
+    /// the time a killed worker's tasks wait, not the length of an episode.
+    pub ack_wait: Duration,
+    /// Deliveries of one task before JetStream gives up on it (default: unlimited, −1).
+    pub max_deliver: i64,
+    /// How long publishing may keep failing (the server away) before the run stops
+    /// with an error (default: 5 min).
+    pub patience: Duration,
+    /// After this long without a reply, say on stderr how many tasks are waiting
+    /// (default: 30 s; again at every multiple).
+    pub remind: Duration,
+}
+
+impl Default for Tuning {
+    fn default() -> Self {
+        Tuning {
+            batch: 8,
+            ack_wait: Duration::from_secs(30),
+            max_deliver: -1,
+            patience: Duration::from_secs(300),
+            remind: Duration::from_secs(30),
+        }
+    }
+}
+
+impl Tuning {
+    /// Checks the knobs; errors name the flag.
+    pub fn validate(&self) -> Result<()> {
+        if self.batch == 0 {
+            return Err(Error::invalid("--nats-batch", "must be at least 1"));
+        }
+        if self.ack_wait < Duration::from_millis(100) {
+            return Err(Error::invalid("--ack-wait", "must be at least 100ms"));
+        }
+        if self.max_deliver == 0 || self.max_deliver < -1 {
+            return Err(Error::invalid(
+                "--max-deliver",
+                "must be −1 (unlimited) or at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The streams, the consumer and the object store, created or brought to `tuning`.
+pub(crate) async fn declare(
+    js: &jetstream::Context,
+    tuning: &Tuning,
+) -> std::result::Result<(stream::Stream, ObjectStore), String> {
+    let tasks = js
+        .get_or_create_stream(stream::Config {
+            name: wire::TASK_STREAM.into(),
+            subjects: vec!["pgpe.tasks.>".into()],
+            retention: stream::RetentionPolicy::WorkQueue,
+            storage: stream::StorageType::File,
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| format!("the task stream: {e}"))?;
+    js.get_or_create_stream(stream::Config {
+        name: wire::REPLY_STREAM.into(),
+        subjects: vec!["pgpe.replies.>".into()],
+        storage: stream::StorageType::File,
+        max_age: Duration::from_secs(3600),
+        ..Default::default()
+    })
+    .await
+    .map_err(|e| format!("the reply stream: {e}"))?;
+    let config = pull::Config {
+        durable_name: Some(wire::WORKERS.into()),
+        ack_policy: consumer::AckPolicy::Explicit,
+        ack_wait: tuning.ack_wait,
+        max_deliver: tuning.max_deliver,
+        max_ack_pending: -1,
+        ..Default::default()
+    };
+    let existing = tasks.get_consumer::<pull::Config>(wire::WORKERS).await;
+    match existing {
+        Ok(mut c) => {
+            let info = c
+                .info()
+                .await
+                .map_err(|e| format!("the workers' consumer: {e}"))?;
+            let now = &info.config;
+            if now.ack_wait != tuning.ack_wait || now.max_deliver != tuning.max_deliver {
+                // a knob changed: JetStream keeps the unacknowledged tasks in the stream,
+                // and the new consumer hands them out again
+                tasks
+                    .delete_consumer(wire::WORKERS)
+                    .await
+                    .map_err(|e| format!("the workers' consumer: {e}"))?;
+                tasks
+                    .create_consumer(config)
+                    .await
+                    .map_err(|e| format!("the workers' consumer: {e}"))?;
+            }
+        }
+        Err(_) => {
+            tasks
+                .create_consumer(config)
+                .await
+                .map_err(|e| format!("the workers' consumer: {e}"))?;
+        }
+    }
+    let objects = match js.get_object_store(wire::OBJECTS).await {
+        Ok(o) => o,
+        Err(_) => js
+            .create_object_store(jetstream::object_store::Config {
+                bucket: wire::OBJECTS.into(),
+                max_age: Duration::from_secs(24 * 3600),
+                storage: stream::StorageType::File,
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| format!("the object store: {e}"))?,
+    };
+    Ok((tasks, objects))
+}
+
+struct Inner {
+    runtime: tokio::runtime::Runtime,
+    js: jetstream::Context,
+    replies: stream::Stream,
+    objects: ObjectStore,
+    job: String,
+    session: String,
+    tuning: Tuning,
+    max_payload: usize,
+    evaluators: AtomicU64,
+    setups: Mutex<HashSet<String>>,
+}
+
+/// A connection to the server that hands out one [`NatsEvaluator`] per run.
+#[derive(Clone)]
+pub struct Coordinator {
+    inner: Arc<Inner>,
+}
+
+impl Coordinator {
+    /// Connects, declares the streams, the workers' consumer (with `tuning`'s `ack_wait`
+    /// and `max_deliver`) and the object store, and removes the tasks of `job` left in the
+    /// queue by a coordinator that was killed. `job` names the experiment (letters,
+    /// digits, `-` and `_`): the same name when it is resumed.
+    pub fn connect(nats: &NatsOptions, job: &str, tuning: Tuning) -> Result<Coordinator> {
+        tuning.validate()?;
+        if job.is_empty()
+            || !job
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+        {
+            return Err(Error::invalid(
+                "job",
+                format!("{job:?}: letters, digits, - and _ only"),
+            ));
+        }
+        let runtime = tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()
+            .map_err(|e| Error::Distributed {
+                message: format!("cannot start the network runtime: {e}"),
+            })?;
+        let opts = NatsOptions {
+            name: format!("pgpe coordinator {job}"),
+            ..nats.clone()
+        };
+        let (js, replies, objects, max_payload) = runtime.block_on(async {
+            let client = connect(&opts).await?;
+            let max_payload = client.server_info().max_payload;
+            let js = jetstream::new(client);
+            let setup = |why: String| Error::Distributed {
+                message: format!(
+                    "{}: {why} (is JetStream on? start the server with -js)",
+                    opts.url_shown()
+                ),
+            };
+            let (tasks, objects) = declare(&js, &tuning).await.map_err(setup)?;
+            tasks
+                .purge()
+                .filter(wire::task_subject(job))
+                .await
+                .map_err(|e| setup(format!("removing old tasks: {e}")))?;
+            let replies = js
+                .get_stream(wire::REPLY_STREAM)
+                .await
+                .map_err(|e| setup(format!("the reply stream: {e}")))?;
+            Ok::<_, Error>((js, replies, objects, max_payload))
+        })?;
+        let session = format!(
+            "{}-{}",
+            std::process::id(),
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos())
+                .unwrap_or(0)
+        );
+        Ok(Coordinator {
+            inner: Arc::new(Inner {
+                runtime,
+                js,
+                replies,
+                objects,
+                job: job.into(),
+                session,
+                tuning,
+                max_payload,
+                evaluators: AtomicU64::new(0),
+                setups: Mutex::new(HashSet::new()),
+            }),
+        })
+    }
+
+    /// An evaluator of `env` with `policy`: stores the setup (once per content) for the
+    /// workers.
+    pub fn evaluator<E: Serialize>(&self, env: &E, policy: &PolicySpec) -> Result<NatsEvaluator> {
+        let inner = &self.inner;
+        let setup = Setup {
+            env,
+            policy: policy.clone(),
+        };
+        let json = serde_json::to_vec(&setup).map_err(|e| Error::invalid("env", e.to_string()))?;
+        let key = wire::setup_key(&json);
+        let known = inner
+            .setups
+            .lock()
+            .map(|s| s.contains(&key))
+            .unwrap_or(false);
+        if !known {
+            inner.runtime.block_on(put_object(inner, &key, &json))?;
+            if let Ok(mut s) = inner.setups.lock() {
+                s.insert(key.clone());
+            }
+        }
+        let id = inner.evaluators.fetch_add(1, Ordering::Relaxed);
+        Ok(NatsEvaluator {
+            inner: self.inner.clone(),
+            id,
+            setup: key,
+            subject: wire::reply_subject(&inner.session, id),
+            calls: 0,
+            replies: None,
+            seen: 0,
+        })
+    }
+}
+
+impl NatsOptions {
+    /// The URL without its credentials.
+    pub(crate) fn url_shown(&self) -> String {
+        crate::connect::parse_url(&self.url)
+            .map(|a| a.shown)
+            .unwrap_or_else(|_| "--nats".into())
+    }
+}
+
+/// Puts an object, retrying while the server is away (up to the patience).
+async fn put_object(inner: &Inner, key: &str, bytes: &[u8]) -> Result<()> {
+    let start = Instant::now();
+    loop {
+        match inner.objects.put(key, &mut &bytes[..]).await {
+            Ok(_) => return Ok(()),
+            Err(e) => give_up_after(inner, start, format!("storing {key}: {e}")).await?,
+        }
+    }
+}
+
+/// Waits a second, or fails if the patience is spent.
+async fn give_up_after(inner: &Inner, start: Instant, why: String) -> Result<()> {
+    if start.elapsed() > inner.tuning.patience {
+        return Err(Error::Distributed {
+            message: format!("{why} (for {:?}, the patience)", inner.tuning.patience),
+        });
+    }
+    tokio::time::sleep(Duration::from_secs(1)).await;
+    Ok(())
+}
+
+impl<E: MakeEnv + Serialize> MakeEvaluator<E> for Coordinator {
+    fn make_evaluator(
+        &self,
+        env: &E,
+        policy: &PolicySpec,
+        _run: Run,
+    ) -> Result<Box<dyn Evaluator>> {
+        Ok(Box::new(self.evaluator(env, policy)?))
+    }
+}
+
+/// An [`Evaluator`] whose episodes are played by workers (see the module's doc).
+pub struct NatsEvaluator {
+    inner: Arc<Inner>,
+    id: u64,
+    setup: String,
+    subject: String,
+    calls: u64,
+    replies: Option<pull::Ordered>,
+    /// The reply stream's sequence of the last reply read (0: none yet).
+    seen: u64,
+}
+
+impl Evaluator for NatsEvaluator {
+    fn evaluate(&mut self, pop: &Population, seeds: &[u64], returns: &mut [f64]) -> Result<()> {
+        self.evaluate_scored(pop, seeds, returns, &mut [])
+    }
+
+    fn evaluate_scored(
+        &mut self,
+        pop: &Population,
+        seeds: &[u64],
+        returns: &mut [f64],
+        scores: &mut [f64],
+    ) -> Result<()> {
+        let width = pop.score_dim();
+        if seeds.len() != pop.len() || returns.len() != pop.len() {
+            return Err(Error::BatchMismatch {
+                expected: pop.len(),
+                got: seeds.len().min(returns.len()),
+            });
+        }
+        let want = match pop.action_noise() {
+            Some(_) => pop.len() * width,
+            None => 0,
+        };
+        if scores.len() != want {
+            return Err(Error::ScoreMismatch {
+                expected: want,
+                got: scores.len(),
+                row: width,
+            });
+        }
+        self.calls += 1;
+        let inner = self.inner.clone();
+        inner
+            .runtime
+            .block_on(self.play(pop, seeds, returns, scores))
+    }
+}
+
+/// After this long without a reply, the evaluator reads its reply subject again from
+/// after the last reply it saw (a consumer lost while the server was away does not say
+/// so at once).
+const REREAD: Duration = Duration::from_secs(5);
+
+/// What a generation's replies have filled so far.
+#[derive(Debug)]
+pub(crate) struct Collector {
+    call: u64,
+    chunks: Vec<(usize, usize)>,
+    got: Vec<bool>,
+    missing: usize,
+    /// Replies ignored as second copies.
+    pub duplicates: usize,
+}
+
+/// What became of one reply.
+#[derive(Debug, PartialEq, Eq)]
+pub(crate) enum Taken {
+    /// Its values were written.
+    Filled,
+    /// A second reply to a filled task.
+    Duplicate,
+    /// A reply to another generation (a task of an earlier call, redelivered late).
+    Stale,
+}
+
+impl Collector {
+    /// A collector for call `call` of an evaluator, the population cut into `chunks`
+    /// (first candidate, count).
+    pub(crate) fn new(call: u64, chunks: Vec<(usize, usize)>) -> Self {
+        let n = chunks.len();
+        Collector {
+            call,
+            chunks,
+            got: vec![false; n],
+            missing: n,
+            duplicates: 0,
+        }
+    }
+
+    /// Tasks without a reply yet.
+    pub(crate) fn missing(&self) -> usize {
+        self.missing
+    }
+
+    /// Takes a reply of this evaluator: writes its returns and scores at its candidates'
+    /// places, or says why not; a reply that does not fit its task is an error.
+    pub(crate) fn take(
+        &mut self,
+        reply: &Reply,
+        values: &[f64],
+        returns: &mut [f64],
+        scores: &mut [f64],
+        width: usize,
+    ) -> std::result::Result<Taken, String> {
+        if reply.id.call != self.call {
+            return Ok(Taken::Stale);
+        }
+        let k = reply.id.chunk as usize;
+        let Some(&(first, count)) = self.chunks.get(k) else {
+            return Err(format!(
+                "worker {:?} answered task {k}, which was never sent",
+                reply.worker
+            ));
+        };
+        if self.got[k] {
+            self.duplicates += 1;
+            return Ok(Taken::Duplicate);
+        }
+        wire::check_reply(reply, values)?;
+        let noisy = !scores.is_empty();
+        if reply.count != count || reply.score_dim != if noisy { width } else { 0 } {
+            return Err(format!(
+                "worker {:?} answered task {k} with {} returns and score rows of {}, \
+                 the task had {count} candidates and rows of {}",
+                reply.worker,
+                reply.count,
+                reply.score_dim,
+                if noisy { width } else { 0 }
+            ));
+        }
+        returns[first..first + count].copy_from_slice(&values[..count]);
+        if noisy {
+            scores[first * width..(first + count) * width].copy_from_slice(&values[count..]);
+        }
+        self.got[k] = true;
+        self.missing -= 1;
+        Ok(Taken::Filled)
+    }
+}
+
+/// Cuts `n` candidates into chunks of at most `batch`: (first, count).
+pub(crate) fn chunks(n: usize, batch: usize) -> Vec<(usize, usize)> {
+    (0..n)
+        .step_by(batch.max(1))
+        .map(|s| (s, batch.min(n - s)))
+        .collect()
+}
+
+impl NatsEvaluator {
+    /// How the replies of this evaluator are read: an ordered consumer of its subject,
+    /// made before its first tasks go out (so it sees every reply).
+    async fn replies(&mut self) -> Result<&mut pull::Ordered> {
+        if self.replies.is_none() {
+            let deliver_policy = match self.seen {
+                0 => consumer::DeliverPolicy::All,
+                s => consumer::DeliverPolicy::ByStartSequence {
+                    start_sequence: s + 1,
+                },
+            };
+            let config = pull::OrderedConfig {
+                filter_subject: self.subject.clone(),
+                deliver_policy,
+                ..Default::default()
+            };
+            let start = Instant::now();
+            let stream = loop {
+                let made = match self.inner.replies.create_consumer(config.clone()).await {
+                    Ok(c) => c.messages().await.map_err(|e| e.to_string()),
+                    Err(e) => Err(e.to_string()),
+                };
+                match made {
+                    Ok(s) => break s,
+                    Err(e) => {
+                        give_up_after(&self.inner, start, format!("reading replies: {e}")).await?
+                    }
+                }
+            };
+            self.replies = Some(stream);
+        }
+        Ok(self.replies.as_mut().expect("made above"))
+    }
+
+    async fn play(
+        &mut self,
+        pop: &Population,
+        seeds: &[u64],
+        returns: &mut [f64],
+        scores: &mut [f64],
+    ) -> Result<()> {
+        let inner = self.inner.clone();
+        let dim = pop.dim();
+        let cut = chunks(pop.len(), inner.tuning.batch);
+        let largest = cut.iter().map(|c| c.1).max().unwrap_or(0);
+        // a streamed population travels as (μ, σ, noise key); rows that would not fit a
+        // message travel as one stored matrix
+        let stored = pop.streamed().is_some() || 8 * largest * dim + 4096 > inner.max_payload;
+        let key = format!("pop-{}-{}-{}", inner.session, self.id, self.calls);
+        if stored {
+            let json = serde_json::to_vec(pop).map_err(|e| Error::Distributed {
+                message: format!("the population does not serialise: {e}"),
+            })?;
+            put_object(&inner, &key, &json).await?;
+        }
+        self.replies().await?;
+        let subject = wire::task_subject(&inner.job);
+        let mut row = Vec::new();
+        let mut frames = Vec::with_capacity(cut.len());
+        for (k, &(first, count)) in cut.iter().enumerate() {
+            let task = Task {
+                id: TaskId {
+                    session: inner.session.clone(),
+                    evaluator: self.id,
+                    call: self.calls,
+                    chunk: k as u32,
+                },
+                setup: self.setup.clone(),
+                reply_to: self.subject.clone(),
+                seeds: seeds[first..first + count].to_vec(),
+                noise: pop.action_noise().cloned(),
+                candidates: match stored {
+                    true => Candidates::Stored {
+                        key: key.clone(),
+                        start: first,
+                    },
+                    false => Candidates::Rows { dim },
+                },
+            };
+            let mut values = Vec::new();
+            if !stored {
+                values.reserve(count * dim);
+                for i in first..first + count {
+                    values.extend_from_slice(pop.candidate(i, &mut row));
+                }
+            }
+            frames.push(wire::encode(&task, &values));
+        }
+        publish_all(&inner, &subject, frames).await?;
+        let mut collector = Collector::new(self.calls, cut);
+        let width = pop.score_dim();
+        let mut quiet_since = Instant::now();
+        let mut reminded = Duration::ZERO;
+        while collector.missing() > 0 {
+            let replies = self.replies().await?;
+            let next = tokio::time::timeout(REREAD, replies.next()).await;
+            let message = match next {
+                Err(_) => {
+                    // silence: perhaps the server was away and the consumer with it;
+                    // read the subject again after the last reply seen
+                    self.replies = None;
+                    let quiet = quiet_since.elapsed();
+                    if quiet >= reminded + inner.tuning.remind {
+                        reminded = quiet;
+                        eprintln!(
+                            "waiting for workers: {} of {} tasks of a generation unanswered for {:.0?}",
+                            collector.missing(),
+                            collector.chunks.len(),
+                            Duration::from_secs(quiet.as_secs())
+                        );
+                    }
+                    continue;
+                }
+                Ok(None) => {
+                    return Err(Error::Distributed {
+                        message: "the reply stream ended".into(),
+                    });
+                }
+                // a missed heartbeat or a recreated consumer while the server is away:
+                // the ordered consumer goes on from where it was
+                Ok(Some(Err(_))) => continue,
+                Ok(Some(Ok(m))) => m,
+            };
+            quiet_since = Instant::now();
+            reminded = Duration::ZERO;
+            if let Ok(info) = message.info() {
+                self.seen = self.seen.max(info.stream_sequence);
+            }
+            let (reply, values): (Reply, Vec<f64>) = match wire::decode(&message.payload) {
+                Ok(r) => r,
+                Err(e) => {
+                    return Err(Error::Distributed {
+                        message: format!("a reply that does not read: {e}"),
+                    });
+                }
+            };
+            if reply.id.session != inner.session || reply.id.evaluator != self.id {
+                continue;
+            }
+            collector
+                .take(&reply, &values, returns, scores, width)
+                .map_err(|message| Error::Distributed { message })?;
+        }
+        if stored {
+            // best effort: the bucket's age limit removes what a failure leaves
+            let _ = inner.objects.delete(&key).await;
+        }
+        Ok(())
+    }
+}
+
+/// Publishes every frame and waits for JetStream to hold each, retrying the ones that
+/// fail while the server is away.
+async fn publish_all(inner: &Inner, subject: &str, frames: Vec<Vec<u8>>) -> Result<()> {
+    let start = Instant::now();
+    let mut pending: Vec<Vec<u8>> = frames;
+    while !pending.is_empty() {
+        let mut acks = Vec::with_capacity(pending.len());
+        for frame in &pending {
+            acks.push(
+                inner
+                    .js
+                    .publish(subject.to_string(), frame.clone().into())
+                    .await,
+            );
+        }
+        let mut failed = Vec::new();
+        let mut last = String::new();
+        for (frame, ack) in pending.into_iter().zip(acks) {
+            let held = match ack {
+                Ok(future) => future.await.map(|_| ()).map_err(|e| e.to_string()),
+                Err(e) => Err(e.to_string()),
+            };
+            if let Err(e) = held {
+                last = e;
+                failed.push(frame);
+            }
+        }
+        if !failed.is_empty() {
+            give_up_after(inner, start, format!("publishing tasks: {last}")).await?;
+        }
+        pending = failed;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reply(call: u64, chunk: u32, count: usize, score_dim: usize) -> Reply {
+        Reply {
+            id: TaskId {
+                session: "s".into(),
+                evaluator: 0,
+                call,
+                chunk,
+            },
+            worker: "w".into(),
+            count,
+            score_dim,
+        }
+    }
+
+    #[test]
+    fn a_population_is_cut_into_whole_chunks() {
+        assert_eq!(chunks(10, 4), [(0, 4), (4, 4), (8, 2)]);
+        assert_eq!(chunks(8, 8), [(0, 8)]);
+        assert_eq!(chunks(3, 8), [(0, 3)]);
+        assert!(chunks(0, 8).is_empty());
+    }
+
+    #[test]
+    fn replies_land_in_candidate_order_whatever_order_they_come_in() {
+        let mut c = Collector::new(5, chunks(5, 2));
+        let mut returns = [0.0; 5];
+        let taken = c.take(&reply(5, 2, 1, 0), &[40.0], &mut returns, &mut [], 0);
+        assert_eq!(taken, Ok(Taken::Filled));
+        c.take(&reply(5, 0, 2, 0), &[0.0, 10.0], &mut returns, &mut [], 0)
+            .unwrap();
+        assert_eq!(c.missing(), 1);
+        c.take(&reply(5, 1, 2, 0), &[20.0, 30.0], &mut returns, &mut [], 0)
+            .unwrap();
+        assert_eq!(c.missing(), 0);
+        assert_eq!(returns, [0.0, 10.0, 20.0, 30.0, 40.0]);
+    }
+
+    #[test]
+    fn a_second_reply_and_a_late_one_change_nothing() {
+        let mut c = Collector::new(2, chunks(2, 2));
+        let mut returns = [0.0; 2];
+        c.take(&reply(2, 0, 2, 0), &[1.0, 2.0], &mut returns, &mut [], 0)
+            .unwrap();
+        let again = c.take(&reply(2, 0, 2, 0), &[9.0, 9.0], &mut returns, &mut [], 0);
+        assert_eq!(again, Ok(Taken::Duplicate));
+        let late = c.take(&reply(1, 0, 2, 0), &[7.0, 7.0], &mut returns, &mut [], 0);
+        assert_eq!(late, Ok(Taken::Stale));
+        assert_eq!(returns, [1.0, 2.0]);
+        assert_eq!(c.duplicates, 1);
+    }
+
+    #[test]
+    fn scores_go_to_their_rows() {
+        let mut c = Collector::new(1, chunks(3, 2));
+        let (mut returns, mut scores) = ([0.0; 3], [0.0; 6]);
+        let values = [5.0, 0.1, 0.2];
+        c.take(&reply(1, 1, 1, 2), &values, &mut returns, &mut scores, 2)
+            .unwrap();
+        assert_eq!(returns, [0.0, 0.0, 5.0]);
+        assert_eq!(scores, [0.0, 0.0, 0.0, 0.0, 0.1, 0.2]);
+    }
+
+    #[test]
+    fn a_reply_that_does_not_fit_is_an_error() {
+        let mut c = Collector::new(1, chunks(4, 2));
+        let mut returns = [0.0; 4];
+        let short = c.take(&reply(1, 0, 1, 0), &[1.0], &mut returns, &mut [], 0);
+        assert!(short.unwrap_err().contains("2 candidates"));
+        let unknown = c.take(&reply(1, 9, 2, 0), &[1.0, 2.0], &mut returns, &mut [], 0);
+        assert!(unknown.unwrap_err().contains("never sent"));
+        let torn = c.take(&reply(1, 0, 2, 0), &[1.0], &mut returns, &mut [], 0);
+        assert!(torn.is_err());
+        assert_eq!(c.missing(), 2);
+    }
+
+    #[test]
+    fn knobs_out_of_range_name_their_flag() {
+        let bad = |t: Tuning| t.validate().unwrap_err().to_string();
+        assert!(
+            bad(Tuning {
+                batch: 0,
+                ..Tuning::default()
+            })
+            .contains("--nats-batch")
+        );
+        let ack_wait = Duration::from_millis(1);
+        assert!(
+            bad(Tuning {
+                ack_wait,
+                ..Tuning::default()
+            })
+            .contains("--ack-wait")
+        );
+        assert!(
+            bad(Tuning {
+                max_deliver: 0,
+                ..Tuning::default()
+            })
+            .contains("--max-deliver")
+        );
+    }
+}

@@ -1,0 +1,401 @@
+//! # The worker: pull a task, play it, publish the reply, acknowledge
+//!
+//! `threads` slots each pull one task at a time from the workers' consumer, play its
+//! candidates with a [`SequentialEvaluator`] (the library's one episode loop: the same
+//! returns the coordinator would have got locally), publish the reply and wait for
+//! JetStream to hold it, and only then acknowledge the task. A worker killed before
+//! the acknowledgement loses nothing: the task goes to another worker after `ack_wait`
+//! and a second reply, if the first got out, is ignored by the coordinator. While an
+//! episode batch plays, the slot tells JetStream the task is in progress, so long
+//! episodes are not handed out twice.
+//!
+//! Setups (environment + controller) and stored populations are read from the object
+//! store once and kept (the last few). A worker that starts before any coordinator
+//! waits for the task queue to appear; when the server goes away it keeps trying, and
+//! goes on when it is back.
+
+use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use async_nats::jetstream::consumer::{PullConsumer, pull};
+use async_nats::jetstream::object_store::ObjectStore;
+use async_nats::jetstream::{self, AckKind};
+use futures_util::StreamExt;
+use pgpe::env::MakeEnv;
+use pgpe::eval::{Evaluator, SequentialEvaluator};
+use pgpe::population::Population;
+use pgpe::{Error, Result};
+use serde::de::DeserializeOwned;
+use tokio::io::AsyncReadExt;
+
+use crate::connect::{NatsOptions, connect};
+use crate::wire::{self, Candidates, Reply, Setup, Task};
+
+/// A worker's settings.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct WorkerOptions {
+    /// The name in replies and the server's client list (default: host-pid).
+    pub name: String,
+    /// Tasks played at once (default: 1).
+    pub threads: usize,
+}
+
+impl WorkerOptions {
+    /// One slot, named after the host and the process.
+    pub fn new() -> Self {
+        let host = std::fs::read_to_string("/etc/hostname")
+            .map(|h| h.trim().to_string())
+            .ok()
+            .filter(|h| !h.is_empty())
+            .unwrap_or_else(|| "worker".into());
+        WorkerOptions {
+            name: format!("{host}-{}", std::process::id()),
+            threads: 1,
+        }
+    }
+}
+
+impl Default for WorkerOptions {
+    fn default() -> Self {
+        WorkerOptions::new()
+    }
+}
+
+/// How many setups and stored populations a worker keeps.
+const KEEP: usize = 4;
+
+/// Objects read from the store, the last [`KEEP`] of each kind, shared by the slots.
+struct Cache<T> {
+    items: Mutex<VecDeque<(String, Arc<T>)>>,
+}
+
+impl<T> Cache<T> {
+    fn new() -> Self {
+        Cache {
+            items: Mutex::new(VecDeque::new()),
+        }
+    }
+
+    fn get(&self, key: &str) -> Option<Arc<T>> {
+        let items = self.items.lock().ok()?;
+        items.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone())
+    }
+
+    fn put(&self, key: &str, value: Arc<T>) {
+        if let Ok(mut items) = self.items.lock() {
+            if items.len() == KEEP {
+                items.pop_front();
+            }
+            items.push_back((key.to_string(), value));
+        }
+    }
+}
+
+/// Plays tasks until the process is stopped. Returns only on an error before the first
+/// connection (a bad URL, refused credentials, an unreachable server); everything after
+/// is retried. `log` gets one line per event worth a person's notice.
+pub fn run_worker<E>(
+    nats: &NatsOptions,
+    opts: &WorkerOptions,
+    log: &(dyn Fn(&str) + Sync),
+) -> Result<()>
+where
+    E: MakeEnv + DeserializeOwned + Send + Sync + 'static,
+{
+    if opts.threads == 0 {
+        return Err(Error::invalid("--threads", "must be at least 1"));
+    }
+    let runtime = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| Error::Distributed {
+            message: format!("cannot start the network runtime: {e}"),
+        })?;
+    runtime.block_on(async {
+        let named = NatsOptions {
+            name: format!("pgpe worker {}", opts.name),
+            ..nats.clone()
+        };
+        let client = connect(&named).await?;
+        log(&format!(
+            "worker {} connected to {} with {} slot(s)",
+            opts.name,
+            nats.url_shown(),
+            opts.threads
+        ));
+        let js = jetstream::new(client);
+        let shared = Arc::new(Shared::<E> {
+            js,
+            name: opts.name.clone(),
+            notes: Mutex::new(Vec::new()),
+            waiting: AtomicBool::new(false),
+            setups: Cache::new(),
+            populations: Cache::new(),
+        });
+        let mut slots = Vec::new();
+        for _ in 0..opts.threads {
+            let shared = shared.clone();
+            slots.push(tokio::spawn(async move { slot(shared).await }));
+        }
+        let mut waited = false;
+        loop {
+            tokio::time::sleep(Duration::from_secs(1)).await;
+            let (lines, waiting) = shared.take_notes();
+            for line in lines {
+                log(&line);
+            }
+            if waiting && !waited {
+                waited = true;
+                log("waiting for a coordinator to create the task queue");
+            }
+            if slots.iter().all(|s| s.is_finished()) {
+                return Err(Error::Distributed {
+                    message: "every slot stopped".into(),
+                });
+            }
+        }
+    })
+}
+
+/// What the slots tell the main loop.
+enum Note {
+    Waiting,
+    Say(String),
+}
+
+struct Shared<E> {
+    js: jetstream::Context,
+    name: String,
+    notes: Mutex<Vec<String>>,
+    waiting: AtomicBool,
+    setups: Cache<Setup<E>>,
+    populations: Cache<Population>,
+}
+
+impl<E> Shared<E> {
+    fn note(&self, note: Note) {
+        match note {
+            Note::Waiting => self.waiting.store(true, Ordering::Relaxed),
+            Note::Say(line) => {
+                if let Ok(mut n) = self.notes.lock() {
+                    n.push(line);
+                }
+            }
+        }
+    }
+
+    /// The notes since the last call: lines, and whether a slot waited for the queue.
+    fn take_notes(&self) -> (Vec<String>, bool) {
+        let lines = self
+            .notes
+            .lock()
+            .map(|mut n| std::mem::take(&mut *n))
+            .unwrap_or_default();
+        (lines, self.waiting.swap(false, Ordering::Relaxed))
+    }
+}
+
+/// The workers' consumer, once a coordinator has made it.
+async fn consumer(js: &jetstream::Context) -> Option<PullConsumer> {
+    let stream = js.get_stream(wire::TASK_STREAM).await.ok()?;
+    stream
+        .get_consumer::<pull::Config>(wire::WORKERS)
+        .await
+        .ok()
+}
+
+/// One slot: pull, play, reply, acknowledge, for ever.
+async fn slot<E>(shared: Arc<Shared<E>>)
+where
+    E: MakeEnv + DeserializeOwned + Send + Sync + 'static,
+{
+    let mut evaluator: Option<(String, SequentialEvaluator)> = None;
+    loop {
+        let Some(consumer) = consumer(&shared.js).await else {
+            shared.note(Note::Waiting);
+            tokio::time::sleep(Duration::from_secs(1)).await;
+            continue;
+        };
+        let ack_wait = match consumer.cached_info().config.ack_wait {
+            d if d.is_zero() => Duration::from_secs(30),
+            d => d,
+        };
+        loop {
+            let batch = consumer
+                .batch()
+                .max_messages(1)
+                .expires(Duration::from_secs(5))
+                .messages()
+                .await;
+            let Ok(mut batch) = batch else { break };
+            // the server answers an expired pull itself; a server that went away does
+            // not, and the slot asks again
+            let next = tokio::time::timeout(Duration::from_secs(7), batch.next()).await;
+            let message = match next {
+                Ok(Some(Ok(m))) => m,
+                Ok(None) => continue,
+                Ok(Some(Err(_))) | Err(_) => break,
+            };
+            match play(
+                &shared,
+                &message.payload,
+                &mut evaluator,
+                &message,
+                ack_wait,
+            )
+            .await
+            {
+                Ok((subject, frame)) => {
+                    publish(&shared.js, subject, frame).await;
+                    let _ = message.ack().await;
+                }
+                Err(why) => {
+                    // a task no worker can play: say so and drop it
+                    shared.note(Note::Say(format!("dropped a task: {why}")));
+                    let _ = message.ack_with(AckKind::Term).await;
+                }
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+}
+
+/// Publishes a reply and waits for JetStream to hold it, retrying while the server is
+/// away (a worker holds its task until the reply is safe).
+async fn publish(js: &jetstream::Context, subject: String, frame: Vec<u8>) {
+    loop {
+        let sent = js.publish(subject.clone(), frame.clone().into()).await;
+        let held = match sent {
+            Ok(ack) => ack.await.is_ok(),
+            Err(_) => false,
+        };
+        if held {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+}
+
+/// Reads an object whole.
+async fn read_object(objects: &ObjectStore, key: &str) -> std::result::Result<Vec<u8>, String> {
+    let mut object = objects.get(key).await.map_err(|e| format!("{key}: {e}"))?;
+    let mut bytes = Vec::new();
+    object
+        .read_to_end(&mut bytes)
+        .await
+        .map_err(|e| format!("{key}: {e}"))?;
+    Ok(bytes)
+}
+
+/// Plays one task and returns its reply's subject and frame; the error says why it cannot be played.
+async fn play<E>(
+    shared: &Shared<E>,
+    payload: &[u8],
+    evaluator: &mut Option<(String, SequentialEvaluator)>,
+    message: &jetstream::Message,
+    ack_wait: Duration,
+) -> std::result::Result<(String, Vec<u8>), String>
+where
+    E: MakeEnv + DeserializeOwned + Send + Sync + 'static,
+{
+    let (task, rows): (Task, Vec<f64>) = wire::decode(payload)?;
+    let objects = shared
+        .js
+        .get_object_store(wire::OBJECTS)
+        .await
+        .map_err(|e| format!("the object store: {e}"))?;
+    let setup = match shared.setups.get(&task.setup) {
+        Some(s) => s,
+        None => {
+            let bytes = read_object(&objects, &task.setup).await?;
+            let setup: Setup<E> =
+                serde_json::from_slice(&bytes).map_err(|e| format!("setup {}: {e}", task.setup))?;
+            let setup = Arc::new(setup);
+            shared.setups.put(&task.setup, setup.clone());
+            setup
+        }
+    };
+    let n = task.seeds.len();
+    let mut pop = Population::new();
+    match &task.candidates {
+        Candidates::Rows { dim } => {
+            if rows.len() != n * dim || *dim == 0 {
+                return Err(format!("{} values for {n} rows of {dim}", rows.len()));
+            }
+            pop.resize(n, *dim);
+            pop.as_mut_slice().copy_from_slice(&rows);
+        }
+        Candidates::Stored { key, start } => {
+            let whole = match shared.populations.get(key) {
+                Some(p) => p,
+                None => {
+                    let bytes = read_object(&objects, key).await?;
+                    let p: Population =
+                        serde_json::from_slice(&bytes).map_err(|e| format!("{key}: {e}"))?;
+                    let p = Arc::new(p);
+                    shared.populations.put(key, p.clone());
+                    p
+                }
+            };
+            if start + n > whole.len() {
+                return Err(format!(
+                    "candidates {start}..{} of {}",
+                    start + n,
+                    whole.len()
+                ));
+            }
+            pop.resize(n, whole.dim());
+            let mut buf = Vec::new();
+            for i in 0..n {
+                let c = whole.candidate(start + i, &mut buf).to_vec();
+                pop.row_mut(i).copy_from_slice(&c);
+            }
+        }
+    }
+    if let Some(noise) = &task.noise {
+        pop.set_action_noise(&noise.std, noise.prob);
+    }
+    let mut slot = match evaluator.take() {
+        Some((key, e)) if key == task.setup => (key, e),
+        _ => {
+            let e =
+                SequentialEvaluator::new(&setup.env, &setup.policy).map_err(|e| e.to_string())?;
+            (task.setup.clone(), e)
+        }
+    };
+    let seeds = task.seeds.clone();
+    let width = match task.noise {
+        Some(_) => pop.score_dim(),
+        None => 0,
+    };
+    let playing = tokio::task::spawn_blocking(move || {
+        let mut returns = vec![0.0; n];
+        let mut scores = vec![0.0; n * width];
+        let played = slot
+            .1
+            .evaluate_scored(&pop, &seeds, &mut returns, &mut scores);
+        (slot, played.map(|_| (returns, scores)))
+    });
+    tokio::pin!(playing);
+    let mut tick = tokio::time::interval(ack_wait / 3);
+    tick.tick().await;
+    let (slot, played) = loop {
+        tokio::select! {
+            done = &mut playing => break done.map_err(|e| format!("the episodes panicked: {e}"))?,
+            _ = tick.tick() => { let _ = message.ack_with(AckKind::Progress).await; }
+        }
+    };
+    *evaluator = Some(slot);
+    let (mut values, scores) = played.map_err(|e| e.to_string())?;
+    values.extend_from_slice(&scores);
+    let reply = Reply {
+        id: task.id,
+        worker: shared.name.clone(),
+        count: n,
+        score_dim: width,
+    };
+    Ok((task.reply_to, wire::encode(&reply, &values)))
+}
