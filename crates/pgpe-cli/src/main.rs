@@ -51,11 +51,9 @@ enum Command {
     Train(cmd::train::TrainArgs),
     /// List environments, controllers and strategies with their defaults, as TOML.
     List,
-    /// Re-draw curves.svg and curves.png of an output folder from its curves.csv.
-    Plot {
-        /// An output folder of `pgpe run`.
-        dir: PathBuf,
-    },
+    /// Re-draw curves.svg and curves.png of an output folder from its curves.csv (and
+    /// evaluated.svg/png with evaluated curves); `--x updates`: per strategy update.
+    Plot(cmd::plot::PlotArgs),
     /// How far an experiment folder is (also while it runs): runs saved per arm, final
     /// means so far, the arms paired by run, and the curves of the saved runs in
     /// DIR/partial/.
@@ -143,7 +141,7 @@ fn main() -> ExitCode {
         Command::Run(args) => cmd::run::run(args),
         Command::Train(args) => cmd::train::run(args),
         Command::List => cmd::list::run(),
-        Command::Plot { dir } => cmd::plot::run(&dir),
+        Command::Plot(args) => cmd::plot::run(&args),
         Command::Status { dir } => cmd::status::run(&dir),
         Command::Compare(args) => cmd::compare::run(args),
         Command::Render(args) => cmd::render::run(args),

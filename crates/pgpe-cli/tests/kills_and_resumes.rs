@@ -2,7 +2,8 @@
 //! points — during generations, during checkpoint and run-file writes, during the final
 //! outputs — then `--resume`d (on one thread or two) writes the very bytes of an
 //! uninterrupted run, and a run that was checkpointed goes on from its checkpoint instead
-//! of its start.
+//! of its start. The centre is evaluated too (`eval_every`): its values so far ride in
+//! the checkpoints.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -22,6 +23,8 @@ episodes = 3000
 record_every = 100
 window = 50
 checkpoint_every = 5
+eval_every = 500
+eval_episodes = 3
 log = "log.jsonl"
 env = { kind = "cartpole" }
 policy = { kind = "linear", bias = false }

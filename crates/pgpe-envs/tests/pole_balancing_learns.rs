@@ -20,6 +20,8 @@ fn both_columns_of_algorithm_1_learn_to_balance() {
         arms: pgpe::testing::sys_and_no_sys(),
         log: None,
         checkpoint_every: None,
+        eval_every: None,
+        eval_episodes: None,
     };
     let result = run_experiment(&cfg, &()).unwrap();
     for curve in &result.curves {

@@ -72,6 +72,8 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
         // `log = "FILE"` in an experiment file: `pgpe run` writes this log itself
         log: None,
         checkpoint_every: None,
+        eval_every: None,
+        eval_episodes: None,
     };
 
     // 1. Run it, with a per-generation JSON log as observer (one line per generation).

@@ -58,6 +58,14 @@ pub struct Progress {
     pub window: Vec<f64>,
     /// Wall-clock seconds the stage has run so far (for logs; no result depends on it).
     pub seconds: f64,
+    /// The evaluated curve's values so far (one per evaluation point reached; empty
+    /// without `eval_every`, and then not written).
+    #[serde(
+        default,
+        skip_serializing_if = "Vec::is_empty",
+        with = "crate::serde_float::vec"
+    )]
+    pub eval_values: Vec<f64>,
 }
 
 impl Progress {
@@ -70,6 +78,7 @@ impl Progress {
             values: Vec::new(),
             window: vec![0.0; cfg.window],
             seconds: 0.0,
+            eval_values: Vec::new(),
         }
     }
 
@@ -89,11 +98,33 @@ impl Progress {
                 self.values.len(),
                 self.episodes
             ))
+        } else if let Some(why) = self.eval_mismatch(cfg) {
+            Some(why)
         } else if self.episodes > 0 && self.generation == 0 {
             Some("counts episodes but no generation".into())
         } else {
             None
         }
+    }
+}
+
+impl Progress {
+    /// Why the evaluated values cannot be those of a stage evaluated as `cfg` says after
+    /// this progress's episodes (every evaluation point at or before them, the point 0
+    /// included once a generation was played), or `None`.
+    fn eval_mismatch(&self, cfg: &TrainConfig) -> Option<String> {
+        let grid = cfg.eval_grid();
+        let reached = grid.iter().take_while(|&&g| g <= self.episodes).count();
+        let fits = self.eval_values.len() == reached
+            || (self.generation == 0 && self.eval_values.is_empty());
+        (!fits).then(|| {
+            format!(
+                "holds {} evaluated values after {} episodes, expected {reached} \
+                 (eval_every, episodes)",
+                self.eval_values.len(),
+                self.episodes
+            )
+        })
     }
 }
 
@@ -357,6 +388,7 @@ mod tests {
             episodes: 100,
             record_every: 10,
             window: 5,
+            eval: None,
         };
         let mut p = Progress::start(&cfg);
         assert_eq!(p.mismatch(&cfg), None);
@@ -369,5 +401,23 @@ mod tests {
         p.values.pop();
         p.window.push(0.0);
         assert!(p.mismatch(&cfg).unwrap().contains("window"));
+        p.window.pop();
+        // evaluated at 0 and 20 after 24 episodes (eval_every = 20)
+        let evaluated = TrainConfig {
+            eval: Some(crate::run::EvalSchedule {
+                every: 20,
+                episodes: 3,
+            }),
+            ..cfg.clone()
+        };
+        assert!(
+            p.mismatch(&evaluated)
+                .unwrap()
+                .contains("0 evaluated values")
+        );
+        p.eval_values = vec![-1.0, -0.5];
+        assert_eq!(p.mismatch(&evaluated), None);
+        assert!(p.mismatch(&cfg).unwrap().contains("expected 0"));
+        assert_eq!(Progress::start(&evaluated).mismatch(&evaluated), None);
     }
 }

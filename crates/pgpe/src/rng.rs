@@ -14,6 +14,7 @@
 //! | `Strategy` | 0 | the strategy's draws (ε, mutations, …) |
 //! | `Episode` | global episode index | the environment's reset |
 //! | `ActionNoise` | 0, from the episode's seed | REINFORCE/eNAC action perturbations |
+//! | `Eval` | evaluation episode j | the held-out start j of the centre's noise-free evaluations |
 
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -37,6 +38,10 @@ pub enum Stream {
     /// The action perturbations of one episode (REINFORCE, eNAC), derived from the
     /// episode's seed with index 0.
     ActionNoise = 5,
+    /// One seed per held-out evaluation episode of a run (`eval_every`), indexed by the
+    /// episode's place j in the evaluation: the same starts at every evaluation point and
+    /// for every arm.
+    Eval = 6,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.
@@ -82,6 +87,10 @@ mod tests {
         let a = derive_seed(s, Stream::Run, 0);
         assert_ne!(a, derive_seed(s, Stream::Run, 1));
         assert_ne!(a, derive_seed(s, Stream::Episode, 0));
+        assert_ne!(
+            derive_seed(s, Stream::Eval, 0),
+            derive_seed(s, Stream::Episode, 0)
+        );
         assert_ne!(a, derive_seed(s + 1, Stream::Run, 0));
         assert_eq!(a, derive_seed(s, Stream::Run, 0));
     }

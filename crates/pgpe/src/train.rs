@@ -45,6 +45,18 @@
 //! Curve: at every grid point g = record_every, 2·record_every, …, episodes (the budget
 //! is always the last point), the run records the mean return of its last `window`
 //! episodes, taken at the end of the first generation that reaches g.
+//!
+//! Evaluated curve (only with [`TrainConfig::eval`], `eval_every` in an experiment): at
+//! every point g of [`TrainConfig::eval_grid`] (0, eval_every, 2·eval_every, …, episodes)
+//! the centre μ, played without exploration (also for REINFORCE and eNAC: no action
+//! noise), plays the run's held-out starts ([`TrainConfig::eval_seeds`]) through the
+//! evaluator `train` was given, and the mean of those returns is recorded. The point 0
+//! is evaluated before the first generation (μ_init), every other at the end of the first
+//! generation that reaches it; a generation that passes several points records the same
+//! value at each. The evaluation draws nothing from the learner's generator and counts no
+//! episode of the budget, so the sampled curve and the strategy's path are the same with
+//! and without it; its episodes are pure functions of their seeds, so it is the same for
+//! any evaluator and thread count.
 
 use std::time::Instant;
 
@@ -173,6 +185,18 @@ pub fn train(
         }
         None => Progress::start(cfg),
     };
+    let mut held_out = HeldOut {
+        grid: cfg.eval_grid(),
+        seeds: cfg.eval_seeds(seed),
+        pop: Population::new(),
+        returns: Vec::new(),
+    };
+    held_out.due(
+        evaluator,
+        learner.strategy.center(),
+        p.episodes,
+        &mut p.eval_values,
+    )?;
     let seconds_before = p.seconds;
     let every = observer.checkpoint_every();
     let mut last_checkpoint = Instant::now();
@@ -223,6 +247,7 @@ pub fn train(
                 .sum();
             p.values.push(sum / k as f64);
         }
+        held_out.due(evaluator, strategy.center(), seen, &mut p.eval_values)?;
         p.seconds = seconds_before + start.elapsed().as_secs_f64();
         observer.on_generation(&GenerationRecord {
             arm: run.arm,
@@ -252,7 +277,48 @@ pub fn train(
         best_return: p.best_return,
         episodes: p.episodes,
         final_center: learner.strategy.center().to_vec(),
+        eval_grid: held_out.grid,
+        eval_values: p.eval_values,
     })
+}
+
+/// The noise-free evaluation of one stage: its grid, its held-out starts and the
+/// buffers of the population that plays them.
+struct HeldOut {
+    grid: Vec<u64>,
+    seeds: Vec<u64>,
+    pop: Population,
+    returns: Vec<f64>,
+}
+
+impl HeldOut {
+    /// If an evaluation point at or before `seen` episodes has no value in `values` yet:
+    /// plays `center` once on every held-out start (one row per start, no action noise)
+    /// and records the mean return at each point so reached.
+    fn due(
+        &mut self,
+        evaluator: &mut dyn Evaluator,
+        center: &[f64],
+        seen: u64,
+        values: &mut Vec<f64>,
+    ) -> Result<()> {
+        let reached = |values: &Vec<f64>| self.grid.get(values.len()).is_some_and(|&g| g <= seen);
+        if !reached(values) {
+            return Ok(());
+        }
+        let n = self.seeds.len();
+        self.pop.resize(n, center.len());
+        for i in 0..n {
+            self.pop.row_mut(i).copy_from_slice(center);
+        }
+        self.returns.resize(n, 0.0);
+        evaluator.evaluate(&self.pop, &self.seeds, &mut self.returns)?;
+        let mean = self.returns.iter().sum::<f64>() / n as f64;
+        while reached(values) {
+            values.push(mean);
+        }
+        Ok(())
+    }
 }
 
 /// What is no longer finite after an update: `"centre"` or `"σ"`, or `None`.
@@ -271,7 +337,7 @@ mod tests {
     use super::*;
     use crate::eval::SequentialEvaluator;
     use crate::strategy::{PgpeConfig, Shaping};
-    use crate::testing::Quadratic;
+    use crate::testing::{LinearSystem, Quadratic};
 
     #[test]
     fn a_diverging_strategy_stops_the_run_naming_the_run_and_generation() {
@@ -305,5 +371,168 @@ mod tests {
             text.starts_with(&format!("diverged in run 3, generation {generation}")),
             "{text}"
         );
+    }
+
+    /// Records (episodes, centre) after every generation.
+    #[derive(Default)]
+    struct Centres(std::sync::Mutex<Vec<(u64, Vec<f64>)>>);
+
+    impl Observer for Centres {
+        fn on_generation(&self, g: &GenerationRecord<'_>) {
+            let entry = (g.episodes, g.center.to_vec());
+            self.0.lock().unwrap().push(entry);
+        }
+    }
+
+    fn evaluated(cfg: &TrainConfig, every: u64, episodes: u64) -> TrainConfig {
+        TrainConfig {
+            eval: Some(crate::run::EvalSchedule { every, episodes }),
+            ..cfg.clone()
+        }
+    }
+
+    #[test]
+    fn the_centre_is_evaluated_at_the_first_generation_past_each_point() {
+        // one step, return −‖θ − target‖² whatever the seed: the centre's value is known
+        let target = [0.5, -1.0];
+        let env = Quadratic::new(target.to_vec());
+        let value = |c: &[f64]| -> f64 {
+            let r = -c
+                .iter()
+                .zip(&target)
+                .map(|(a, t)| (a - t) * (a - t))
+                .sum::<f64>();
+            // the mean of three equal returns, summed in order as the loop does
+            [r, r, r].iter().sum::<f64>() / 3.0
+        };
+        let policy = PolicySpec::default();
+        let strategy = StrategyConfig::default(); // symmetric pairs: 2 episodes/generation
+        let plain = TrainConfig {
+            episodes: 61,
+            record_every: 20,
+            window: 10,
+            eval: None,
+        };
+        let cfg = evaluated(&plain, 15, 3);
+        let start = || Learner::start(&strategy, ParamInit::Normal, &policy, &env, Run::new(0, 4));
+        let mut learner = start().unwrap();
+        let mu_init = learner.strategy.center().to_vec();
+        let centres = Centres::default();
+        let mut ev = SequentialEvaluator::new(&env, &policy).unwrap();
+        let h = train(&mut learner, &mut ev, &cfg, &centres).unwrap();
+        assert_eq!(h.eval_grid, [0, 15, 30, 45, 60, 61]);
+        let centres = centres.0.into_inner().unwrap();
+        // one symmetric pair per generation: point 15 is evaluated after 16 episodes
+        assert_eq!(centres[0].0, 2);
+        let mut expected = vec![value(&mu_init)];
+        for &g in &h.eval_grid[1..] {
+            let (_, c) = centres.iter().find(|(e, _)| *e >= g).unwrap();
+            expected.push(value(c));
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&h.eval_values), bits(&expected));
+        assert_eq!(h.eval_values.last(), Some(&value(&h.final_center)));
+        // the evaluation changes nothing else: the same sampled curve, centre and generator
+        let mut alone = start().unwrap();
+        let mut ev = SequentialEvaluator::new(&env, &policy).unwrap();
+        let without = train(&mut alone, &mut ev, &plain, &()).unwrap();
+        let sampled_only = RunHistory {
+            eval_grid: Vec::new(),
+            eval_values: Vec::new(),
+            ..h.clone()
+        };
+        let text = |h: &RunHistory| serde_json::to_string(h).unwrap();
+        assert_eq!(text(&sampled_only), text(&without));
+        assert_eq!(learner.rng, alone.rng);
+    }
+
+    #[test]
+    fn action_space_centres_are_evaluated_without_noise_on_the_held_out_starts() {
+        use crate::eval::{Scratch, rollout};
+        use crate::strategy::ReinforceConfig;
+        let env = LinearSystem::new(2, 10);
+        let policy = PolicySpec::default();
+        let strategy = StrategyConfig::Reinforce(ReinforceConfig::default());
+        let cfg = evaluated(
+            &TrainConfig {
+                episodes: 40,
+                record_every: 10,
+                window: 10,
+                eval: None,
+            },
+            20,
+            4,
+        );
+        let run = Run::new(2, 11);
+        let mut learner = Learner::start(&strategy, ParamInit::Normal, &policy, &env, run).unwrap();
+        let mu_init = learner.strategy.center().to_vec();
+        let mut ev = SequentialEvaluator::new(&env, &policy).unwrap();
+        let h = train(&mut learner, &mut ev, &cfg, &()).unwrap();
+        // by hand: plain rollouts (no Explore) from derive_seed(run seed, Eval, j)
+        let by_hand = |params: &[f64]| {
+            let mut e = env.make().unwrap();
+            let mut p = policy.build(2, 2);
+            let mut scratch = Scratch::for_env(e.as_ref());
+            let returns: Vec<f64> = (0..4)
+                .map(|j| {
+                    let seed = derive_seed(11, Stream::Eval, j);
+                    rollout(
+                        e.as_mut(),
+                        p.as_mut(),
+                        params,
+                        seed,
+                        None,
+                        &mut scratch,
+                        |_| (),
+                    )
+                    .ret
+                })
+                .collect();
+            returns.iter().sum::<f64>() / 4.0
+        };
+        assert_eq!(h.eval_grid, [0, 20, 40]);
+        assert_eq!(h.eval_values[0].to_bits(), by_hand(&mu_init).to_bits());
+        assert_eq!(
+            h.eval_values[2].to_bits(),
+            by_hand(&h.final_center).to_bits()
+        );
+    }
+
+    #[test]
+    fn the_evaluation_is_the_same_on_any_evaluator_and_thread_count() {
+        use crate::eval::RayonEvaluator;
+        let env = LinearSystem::new(2, 10);
+        let policy = PolicySpec::default();
+        let cfg = evaluated(
+            &TrainConfig {
+                episodes: 60,
+                record_every: 20,
+                window: 10,
+                eval: None,
+            },
+            10,
+            7,
+        );
+        let play = |ev: &mut dyn Evaluator| {
+            let strategy = StrategyConfig::default();
+            let mut l = Learner::start(&strategy, ParamInit::Normal, &policy, &env, Run::new(0, 3))
+                .unwrap();
+            train(&mut l, ev, &cfg, &()).unwrap()
+        };
+        let sequential = play(&mut SequentialEvaluator::new(&env, &policy).unwrap());
+        assert_eq!(sequential.eval_values.len(), 7);
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let make: std::sync::Arc<dyn MakeEnv> = std::sync::Arc::new(env.clone());
+            let mut ev = RayonEvaluator::new(make, policy.clone()).unwrap();
+            let h = pool.install(|| play(&mut ev));
+            assert_eq!(
+                serde_json::to_string(&h).unwrap(),
+                serde_json::to_string(&sequential).unwrap()
+            );
+        }
     }
 }

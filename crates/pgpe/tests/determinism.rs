@@ -21,6 +21,8 @@ fn config() -> ExperimentConfig<Quadratic> {
         arms: sys_and_no_sys(),
         log: None,
         checkpoint_every: None,
+        eval_every: None,
+        eval_episodes: None,
     }
 }
 
@@ -126,6 +128,8 @@ fn a_nan_return_stops_the_run_naming_run_and_episode() {
         }],
         log: None,
         checkpoint_every: None,
+        eval_every: None,
+        eval_episodes: None,
     };
     let failure = run_experiment(&cfg, &()).unwrap_err();
     let msg = failure.error.to_string();

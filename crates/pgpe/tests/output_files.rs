@@ -56,6 +56,8 @@ fn config() -> ExperimentConfig<Sphere> {
             .collect(),
         log: None,
         checkpoint_every: None,
+        eval_every: None,
+        eval_episodes: None,
     }
 }
 

@@ -106,6 +106,7 @@ fn every_strategy_improves_the_quadratic() {
             episodes: 3000,
             record_every: 100,
             window: 50,
+            eval: None,
         };
         let mut learner = Learner::new(strategy, Run::new(0, 1));
         learner.rng = rng_from_seed(1);
@@ -294,13 +295,25 @@ impl pgpe::observe::Observer for Collect {
 fn every_strategy_resumes_bitwise_from_any_checkpoint() {
     use pgpe::checkpoint::{from_text, to_text};
     let env = Quadratic::new(vec![1.0, -2.0, 0.5, 3.0]);
-    let tc = TrainConfig {
+    let plain = TrainConfig {
         episodes: 200,
         record_every: 20,
         window: 30,
+        eval: None,
+    };
+    // with the centre evaluated too: the evaluated values so far are in the checkpoint
+    let evaluated = TrainConfig {
+        eval: Some(pgpe::run::EvalSchedule {
+            every: 30,
+            episodes: 3,
+        }),
+        ..plain.clone()
     };
     let text = |h: &RunHistory| serde_json::to_string(h).unwrap();
-    for cfg in variants() {
+    for (cfg, tc) in variants()
+        .into_iter()
+        .flat_map(|c| [(c.clone(), &plain), (c, &evaluated)])
+    {
         let start = || {
             let s = cfg.build(&[0.0; 4], &TaskInfo::of(&env)).unwrap();
             Learner::new(s, Run::new(0, 5))
@@ -308,15 +321,16 @@ fn every_strategy_resumes_bitwise_from_any_checkpoint() {
         let mut evaluator = SequentialEvaluator::new(&env, &PolicySpec::default()).unwrap();
         let collect = Collect(Default::default());
         let mut whole = start();
-        let reference = train(&mut whole, &mut evaluator, &tc, &collect).unwrap();
+        let reference = train(&mut whole, &mut evaluator, tc, &collect).unwrap();
         let end = to_text(&whole.checkpoint(None)).unwrap();
+        assert_eq!(reference.eval_values.len(), tc.eval_grid().len());
         let saved = collect.0.into_inner().unwrap();
         assert!(saved.len() >= 3, "{cfg:?}: {} checkpoints", saved.len());
         for c in [&saved[0], &saved[saved.len() / 2], &saved[saved.len() - 1]] {
             let file = to_text(c).unwrap();
             let back = from_text(std::path::Path::new("c.json"), &file).unwrap();
             let mut resumed = Learner::resume(back);
-            let h = train(&mut resumed, &mut evaluator, &tc, &()).unwrap();
+            let h = train(&mut resumed, &mut evaluator, tc, &()).unwrap();
             assert_eq!(text(&h), text(&reference), "{cfg:?}");
             assert!(
                 to_text(&resumed.checkpoint(None)).unwrap() == end,

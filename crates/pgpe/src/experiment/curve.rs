@@ -1,8 +1,15 @@
-//! Aggregation of runs into learning curves on the episode grid.
+//! Aggregation of runs into learning curves on the episode grid, and the per-update axis.
+//!
+//! At grid point g an arm's curve is the mean and the sample standard deviation over its
+//! runs of each run's value there (of the sampled or of the evaluated curve,
+//! [`CurveKind`]). Per update: an arm that plays B episodes per strategy update (its
+//! popsize) records point g at the end of its ⌈g / B⌉-th update, so
+//! [`Curve::per_update`] puts that point at x = ⌈g / B⌉ (the point 0 of an evaluated
+//! curve stays at 0).
 
 use serde::{Deserialize, Serialize};
 
-use crate::history::RunHistory;
+use crate::history::{CurveKind, RunHistory};
 
 /// One arm's learning curve: at each grid point, the mean and the sample standard
 /// deviation (n − 1) over runs of each run's windowed mean return.
@@ -51,11 +58,21 @@ pub fn mean_std(xs: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
 }
 
 impl Curve {
-    /// Aggregates runs that share one grid (an arm's runs). No runs → an empty curve.
+    /// Aggregates the sampled curves of runs that share one grid (an arm's runs). No
+    /// runs → an empty curve.
     pub fn from_runs(label: &str, runs: &[&RunHistory]) -> Self {
-        let episodes = runs.first().map(|r| r.grid.clone()).unwrap_or_default();
+        Curve::from_runs_of(label, runs, CurveKind::Sampled)
+    }
+
+    /// Aggregates curve `kind` of runs that share its grid (an arm's runs). No runs → an
+    /// empty curve.
+    pub fn from_runs_of(label: &str, runs: &[&RunHistory], kind: CurveKind) -> Self {
+        let episodes = runs
+            .first()
+            .map(|r| r.curve(kind).0.to_vec())
+            .unwrap_or_default();
         let (mean, std) = (0..episodes.len())
-            .map(|g| mean_std(runs.iter().map(move |r| r.values[g])))
+            .map(|g| mean_std(runs.iter().map(move |r| r.curve(kind).1[g])))
             .unzip();
         Curve {
             label: label.to_string(),
@@ -69,6 +86,17 @@ impl Curve {
     /// Index of the first grid point at or after `episode`.
     pub fn index_at(&self, episode: u64) -> Option<usize> {
         self.episodes.iter().position(|&e| e >= episode)
+    }
+
+    /// The curve on the per-update axis of an arm that plays `batch` episodes per
+    /// strategy update: each point's x becomes ⌈x / batch⌉, the update that recorded it;
+    /// `batch` 0 is taken as 1.
+    pub fn per_update(&self, batch: u64) -> Curve {
+        let batch = batch.max(1);
+        Curve {
+            episodes: self.episodes.iter().map(|e| e.div_ceil(batch)).collect(),
+            ..self.clone()
+        }
     }
 
     /// The scalar summary (final mean and std, AUC).
@@ -101,6 +129,8 @@ mod tests {
             best_return: 0.0,
             episodes: 0,
             final_center: vec![],
+            eval_grid: vec![],
+            eval_values: vec![],
         }
     }
 
@@ -116,5 +146,41 @@ mod tests {
         let s = c.summary();
         assert_eq!((s.final_mean, s.auc, s.runs), (4.0, 3.0, 2));
         assert_eq!(c.index_at(15), Some(1));
+    }
+
+    #[test]
+    fn the_evaluated_curve_aggregates_like_the_sampled_one() {
+        let with_eval = |values: Vec<f64>, evaluated: Vec<f64>| RunHistory {
+            eval_grid: vec![0, 10, 20],
+            eval_values: evaluated,
+            ..hist(values)
+        };
+        let a = with_eval(vec![1.0, 2.0], vec![0.0, 4.0, 5.0]);
+        let b = with_eval(vec![3.0, 6.0], vec![2.0, 4.0, 9.0]);
+        let c = Curve::from_runs_of("x", &[&a, &b], CurveKind::Evaluated);
+        assert_eq!(c.episodes, vec![0, 10, 20]);
+        assert_eq!(c.mean, vec![1.0, 4.0, 7.0]);
+        // sample std of {0, 2} = √2, of {4, 4} = 0, of {5, 9} = √8
+        assert_eq!(c.std, vec![2f64.sqrt(), 0.0, 8f64.sqrt()]);
+        assert_eq!(c.summary().final_mean, 7.0);
+        // the sampled curve is unchanged by the evaluated one
+        assert_eq!(Curve::from_runs("x", &[&a, &b]).mean, vec![2.0, 4.0]);
+    }
+
+    #[test]
+    fn per_update_divides_by_the_batch_rounding_up() {
+        let c = Curve {
+            label: "SyS".into(),
+            episodes: vec![0, 10, 20, 25],
+            mean: vec![1.0; 4],
+            std: vec![0.0; 4],
+            runs: 2,
+        };
+        // two episodes per update (a symmetric pair): point 25 is recorded after update 13
+        assert_eq!(c.per_update(2).episodes, vec![0, 5, 10, 13]);
+        assert_eq!(c.per_update(1).episodes, c.episodes);
+        assert_eq!(c.per_update(0).episodes, c.episodes);
+        assert_eq!(c.per_update(4).mean, c.mean);
+        assert_eq!(c.per_update(30).episodes, vec![0, 1, 1, 1]);
     }
 }

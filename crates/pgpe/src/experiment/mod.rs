@@ -17,12 +17,19 @@
 //! μ_init   ~ init,  from derive_seed(run_seed, Init, 0)
 //! strategy draws    from derive_seed(run_seed, Strategy, 0)
 //! episode e reset   with derive_seed(run_seed, Episode, e)
+//! held-out start j  with derive_seed(run_seed, Eval, j)     (eval_every)
 //! ```
+//!
+//! With `eval_every` (off unless set) each run also evaluates its centre without
+//! exploration on `eval_episodes` held-out starts at episodes 0, eval_every,
+//! 2·eval_every, …, episodes ([`crate::train`] says when), and each arm gets an
+//! evaluated [`Curve`] beside its sampled one ([`ExperimentResult::evaluated`]).
 
 mod curve;
 mod paired;
 mod result;
 
+pub use crate::history::CurveKind;
 pub use curve::{ArmSummary, Curve, mean_std};
 #[cfg(test)]
 pub(crate) use paired::normal_cdf; // the noise tests check Φ⁻¹ against it
@@ -41,6 +48,7 @@ use crate::history::RunHistory;
 use crate::observe::{ExperimentDone, Observer, RunDone, StageDone};
 use crate::policy::{ParamInit, PolicySpec};
 use crate::rng::{Stream, derive_seed};
+use crate::run::EvalSchedule;
 use crate::strategy::{StrategyConfig, TaskInfo};
 use crate::train::{EpisodeSeeds, Learner, Run, TrainConfig, train};
 use crate::{Error, Result};
@@ -71,6 +79,9 @@ fn default_record_every() -> u64 {
 fn default_window() -> usize {
     TrainConfig::default().window
 }
+
+/// Held-out episodes per evaluation when `eval_every` is set and `eval_episodes` is not.
+pub const DEFAULT_EVAL_EPISODES: u64 = 10;
 
 /// The most runs per arm an experiment may have: 10⁶.
 pub const MAX_RUNS: usize = 1_000_000;
@@ -119,6 +130,14 @@ pub struct ExperimentConfig<E> {
     /// and a resumed experiment may change it.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub checkpoint_every: Option<CheckpointEvery>,
+    /// Episodes of training between two noise-free evaluations of each run's centre
+    /// (default: none, no evaluated curve). See [`crate::train`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_every: Option<u64>,
+    /// Held-out episodes per evaluation, 1 to [`MAX_EVAL_EPISODES`](crate::run::MAX_EVAL_EPISODES)
+    /// (default: [`DEFAULT_EVAL_EPISODES`]; only with `eval_every`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eval_episodes: Option<u64>,
 }
 
 impl<E> ExperimentConfig<E> {
@@ -128,6 +147,10 @@ impl<E> ExperimentConfig<E> {
             episodes: self.episodes,
             record_every: self.record_every,
             window: self.window,
+            eval: self.eval_every.map(|every| EvalSchedule {
+                every,
+                episodes: self.eval_episodes.unwrap_or(DEFAULT_EVAL_EPISODES),
+            }),
         }
     }
 
@@ -177,6 +200,19 @@ impl<E> ExperimentConfig<E> {
                 self.record_every
             ));
         }
+        let eval_grid = self.train_config().eval_grid();
+        if h.eval_grid != eval_grid || h.eval_values.len() != h.eval_grid.len() {
+            return Some(format!(
+                "run {} has {} evaluated values on a grid of {} points, expected {} \
+                 (episodes = {}, eval_every = {:?})",
+                h.run,
+                h.eval_values.len(),
+                h.eval_grid.len(),
+                eval_grid.len(),
+                self.episodes,
+                self.eval_every
+            ));
+        }
         None
     }
 }
@@ -197,6 +233,12 @@ impl<E: MakeEnv> ExperimentConfig<E> {
         }
         if self.arms.is_empty() {
             return Err(Error::invalid("arms", "at least one arm is needed"));
+        }
+        if self.eval_episodes.is_some() && self.eval_every.is_none() {
+            return Err(Error::invalid(
+                "eval_episodes",
+                "needs eval_every (the episodes between two evaluations)",
+            ));
         }
         self.train_config().validate()?;
         self.env.validate()?;
@@ -235,6 +277,28 @@ impl<E: MakeEnv> ExperimentConfig<E> {
                 .map_err(|e| e.in_field(&format!("arms[{i}]")))?;
         }
         Ok(())
+    }
+}
+
+impl<E: MakeEnv> ExperimentConfig<E> {
+    /// The episodes each arm plays per strategy update (its popsize: a symmetric pair
+    /// spends two), in config order: the x-axis scale of a per-update figure
+    /// ([`Curve::per_update`]). Builds every arm's strategy for the environment and
+    /// controller, as [`validate`](ExperimentConfig::validate) does; errors name the arm.
+    pub fn episodes_per_update(&self) -> Result<Vec<u64>> {
+        let env = self.env.make()?;
+        let dim = self.policy.validate_for(env.as_ref())?;
+        self.arms
+            .iter()
+            .enumerate()
+            .map(|(i, arm)| {
+                let strategy = arm
+                    .strategy
+                    .build(&vec![0.0; dim], &TaskInfo::of(env.as_ref()))
+                    .map_err(|e| e.in_field(&format!("arms[{i}]")))?;
+                Ok(strategy.popsize() as u64)
+            })
+            .collect()
     }
 }
 
@@ -648,7 +712,11 @@ fn checkpoint_mismatch<E: MakeEnv>(
     }
     if let Some(j) = (0..c.stage).find(|&j| {
         let h = &c.earlier[j];
-        h.grid != stages[j].train.grid() || h.values.len() != h.grid.len() || h.run != run
+        h.grid != stages[j].train.grid()
+            || h.values.len() != h.grid.len()
+            || h.eval_grid != stages[j].train.eval_grid()
+            || h.eval_values.len() != h.eval_grid.len()
+            || h.run != run
     }) {
         return Some(format!("its history of stage {j} does not fit the stage"));
     }
@@ -732,6 +800,8 @@ mod tests {
             arms: crate::testing::sys_and_no_sys(),
             log: None,
             checkpoint_every: None,
+            eval_every: None,
+            eval_episodes: None,
         }
     }
 
@@ -1009,5 +1079,78 @@ mod tests {
         assert_eq!(failure.partial.runs.len(), 6);
         assert!(failure.stages.is_empty());
         assert!(failure.error.to_string().contains("hook"));
+    }
+
+    #[test]
+    fn evaluated_curves_pair_the_arms_and_leave_the_sampled_ones_alone() {
+        let plain = config();
+        let cfg = ExperimentConfig {
+            eval_every: Some(20),
+            eval_episodes: Some(3),
+            ..config()
+        };
+        let on = |threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| run_experiment(&cfg, &()).unwrap())
+        };
+        let one = on(1);
+        assert_eq!(one, on(2));
+        let without = run_experiment(&plain, &()).unwrap();
+        assert_eq!(one.curves, without.curves);
+        assert!(without.evaluated.is_empty());
+        assert_eq!(one.evaluated.len(), 2);
+        assert_eq!(one.evaluated[0].episodes, [0, 20, 40, 60]);
+        for (a, b) in one.runs.iter().zip(&without.runs) {
+            assert_eq!(a.history.values, b.history.values);
+            assert_eq!(a.history.final_center, b.history.final_center);
+        }
+        // run r of both arms starts from one μ_init on the same held-out starts
+        for run in 0..3 {
+            let (a, b) = (&one.runs[run].history, &one.runs[3 + run].history);
+            assert_eq!(a.eval_values[0].to_bits(), b.eval_values[0].to_bits());
+            assert_ne!(a.eval_values[3], b.eval_values[3]);
+        }
+        // finished runs of the other schedule do not fit
+        let err = resume_experiment(&plain, vec![one.runs[0].clone()], &()).unwrap_err();
+        assert!(
+            err.error.to_string().contains("evaluated values"),
+            "{}",
+            err.error
+        );
+        let err = resume_experiment(&cfg, vec![without.runs[0].clone()], &()).unwrap_err();
+        assert!(
+            err.error.to_string().contains("evaluated values"),
+            "{}",
+            err.error
+        );
+        assert_eq!(
+            resume_experiment(&cfg, vec![one.runs[4].clone()], &()).unwrap(),
+            one
+        );
+    }
+
+    #[test]
+    fn evaluation_settings_are_checked_naming_the_field() {
+        let field_of = |cfg: ExperimentConfig<Quadratic>| match cfg.validate() {
+            Err(Error::InvalidConfig { field, .. }) => field,
+            other => panic!("{other:?}"),
+        };
+        let cfg = |every, episodes| ExperimentConfig {
+            eval_every: every,
+            eval_episodes: episodes,
+            ..config()
+        };
+        assert_eq!(field_of(cfg(None, Some(5))), "eval_episodes");
+        assert_eq!(field_of(cfg(Some(0), None)), "eval_every");
+        assert_eq!(field_of(cfg(Some(10), Some(0))), "eval_episodes");
+        assert_eq!(field_of(cfg(Some(10), Some(10_001))), "eval_episodes");
+        cfg(Some(10), None).validate().unwrap();
+        let schedule = cfg(Some(10), None).train_config().eval.unwrap();
+        assert_eq!(schedule.episodes, DEFAULT_EVAL_EPISODES);
+        // per update: the SyS arm plays a pair per update, the other one sample
+        assert_eq!(config().episodes_per_update().unwrap(), [2, 1]);
     }
 }

@@ -21,7 +21,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ExperimentResult;
-use crate::history::RunHistory;
+use crate::history::{CurveKind, RunHistory};
 
 /// The largest number of non-zero differences whose p-value is counted exactly.
 pub const EXACT_MAX: usize = 300;
@@ -56,9 +56,25 @@ impl ExperimentResult {
     /// at or after `episode` (the last one when `None`); a run whose curve ends before it
     /// is left out. Empty when `reference` is not an arm.
     pub fn paired_at(&self, reference: usize, episode: Option<u64>) -> Vec<Paired> {
-        let at = |h: &RunHistory| match episode {
-            None => h.values.last().copied(),
-            Some(e) => h.grid.iter().position(|&g| g >= e).map(|i| h.values[i]),
+        self.paired_on(CurveKind::Sampled, reference, episode)
+    }
+
+    /// [`paired_at`](ExperimentResult::paired_at) on the runs' curves of `kind`: with
+    /// [`CurveKind::Evaluated`] the values of the centre on the held-out starts (every
+    /// arm of run r plays the same starts), at the first evaluation point at or after
+    /// `episode`.
+    pub fn paired_on(
+        &self,
+        kind: CurveKind,
+        reference: usize,
+        episode: Option<u64>,
+    ) -> Vec<Paired> {
+        let at = |h: &RunHistory| {
+            let (grid, values) = h.curve(kind);
+            match episode {
+                None => values.last().copied(),
+                Some(e) => grid.iter().position(|&g| g >= e).map(|i| values[i]),
+            }
         };
         let values = |arm: usize| {
             let mut v: Vec<(usize, f64)> = self
@@ -253,6 +269,8 @@ mod tests {
                 best_return: last,
                 episodes: 20,
                 final_center: vec![],
+                eval_grid: vec![0, 20],
+                eval_values: vec![0.0, -last],
             },
         }
     }
@@ -274,6 +292,7 @@ mod tests {
             labels,
             runs,
             curves,
+            evaluated: Vec::new(),
         };
         let p = result.paired();
         assert_eq!(p.len(), 2);
@@ -297,5 +316,11 @@ mod tests {
         close(p[0].mean_difference.unwrap(), -4.0 / 3.0);
         assert_eq!(result.paired_at(1, Some(21))[0].pairs, 0);
         assert!(result.paired_at(3, None).is_empty());
+        // the evaluated values (−last) pair the other way round
+        let p = result.paired_on(CurveKind::Evaluated, 0, None);
+        assert_eq!((p[0].pairs, p[0].ahead, p[0].behind), (3, 1, 2));
+        close(p[0].mean_difference.unwrap(), -4.0 / 3.0);
+        let p = result.paired_on(CurveKind::Evaluated, 0, Some(1));
+        close(p[0].mean_difference.unwrap(), -4.0 / 3.0);
     }
 }

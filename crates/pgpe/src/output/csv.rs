@@ -11,18 +11,22 @@ use std::path::Path;
 
 use super::write_atomic;
 use crate::experiment::{Curve, ExperimentResult, RunResult};
-use crate::history::RunHistory;
+use crate::history::{CurveKind, RunHistory};
 use crate::{Error, Result};
 
 /// Header line of `curves.csv`.
 const CURVES_HEADER: [&str; 5] = ["arm", "episode", "mean", "std", "runs"];
+/// Header line of `curves.csv` with evaluated curves.
+const CURVES_HEADER_EVAL: [&str; 6] = ["arm", "curve", "episode", "mean", "std", "runs"];
 /// Header line of `runs.csv`.
 const RUNS_HEADER: [&str; 5] = ["arm", "run", "seed", "episode", "value"];
+/// Header line of `runs.csv` with evaluated curves.
+const RUNS_HEADER_EVAL: [&str; 6] = ["arm", "run", "seed", "curve", "episode", "value"];
 
 /// The CSV text of `header` and `rows` (each row's fields already formatted).
 fn csv_text<I>(header: &[&str], rows: I) -> String
 where
-    I: IntoIterator<Item = [String; 5]>,
+    I: IntoIterator<Item = Vec<String>>,
 {
     // Writing to memory cannot fail, and every field is UTF-8, so neither can the
     // conversion back to text.
@@ -40,23 +44,47 @@ where
 
 /// The text of `curves.csv` for `curves`.
 pub(crate) fn curves_text(curves: &[Curve]) -> String {
-    let rows = curves.iter().flat_map(|c| {
-        let points = c.episodes.iter().zip(&c.mean).zip(&c.std);
-        points.map(|((episode, mean), std)| {
-            [
-                c.label.clone(),
-                episode.to_string(),
-                mean.to_string(),
-                std.to_string(),
-                c.runs.to_string(),
-            ]
-        })
-    });
-    csv_text(&CURVES_HEADER, rows)
+    curves_text_with(curves, &[])
 }
 
-/// The text of `runs.csv`: rows ordered by arm, run, episode.
+/// The text of `curves.csv` for the sampled `curves` and the `evaluated` ones: without
+/// evaluated curves the five columns `arm,episode,mean,std,runs`, with them a `curve`
+/// column (`sampled` or `evaluated`) after `arm`, every sampled row first.
+pub(crate) fn curves_text_with(curves: &[Curve], evaluated: &[Curve]) -> String {
+    let with_kind = !evaluated.is_empty();
+    let sets = [
+        (CurveKind::Sampled, curves),
+        (CurveKind::Evaluated, evaluated),
+    ];
+    let rows = sets.into_iter().flat_map(|(kind, set)| {
+        set.iter().flat_map(move |c| {
+            let points = c.episodes.iter().zip(&c.mean).zip(&c.std);
+            points.map(move |((episode, mean), std)| {
+                let mut row = vec![c.label.clone()];
+                if with_kind {
+                    row.push(kind.name().to_string());
+                }
+                row.extend([
+                    episode.to_string(),
+                    mean.to_string(),
+                    std.to_string(),
+                    c.runs.to_string(),
+                ]);
+                row
+            })
+        })
+    });
+    match with_kind {
+        true => csv_text(&CURVES_HEADER_EVAL, rows),
+        false => csv_text(&CURVES_HEADER, rows),
+    }
+}
+
+/// The text of `runs.csv`: rows ordered by arm, run, then (when some run has an
+/// evaluated curve, in a `curve` column after `seed`) the sampled curve before the
+/// evaluated one, then episode.
 pub(crate) fn runs_text(labels: &[String], runs: &[RunResult]) -> String {
+    let with_kind = runs.iter().any(|r| !r.history.eval_grid.is_empty());
     let mut order: Vec<&RunResult> = runs.iter().collect();
     order.sort_by_key(|r| (r.arm, r.history.run));
     let rows = order.into_iter().flat_map(|r| {
@@ -65,17 +93,25 @@ pub(crate) fn runs_text(labels: &[String], runs: &[RunResult]) -> String {
             .cloned()
             .unwrap_or_else(|| r.arm.to_string());
         let h = &r.history;
-        h.grid.iter().zip(&h.values).map(move |(episode, value)| {
-            [
-                label.clone(),
-                h.run.to_string(),
-                h.seed.to_string(),
-                episode.to_string(),
-                value.to_string(),
-            ]
-        })
+        [CurveKind::Sampled, CurveKind::Evaluated]
+            .into_iter()
+            .flat_map(move |kind| {
+                let (grid, values) = h.curve(kind);
+                let label = label.clone();
+                grid.iter().zip(values).map(move |(episode, value)| {
+                    let mut row = vec![label.clone(), h.run.to_string(), h.seed.to_string()];
+                    if with_kind {
+                        row.push(kind.name().to_string());
+                    }
+                    row.extend([episode.to_string(), value.to_string()]);
+                    row
+                })
+            })
     });
-    csv_text(&RUNS_HEADER, rows)
+    match with_kind {
+        true => csv_text(&RUNS_HEADER_EVAL, rows),
+        false => csv_text(&RUNS_HEADER, rows),
+    }
 }
 
 /// Writes `curves.csv` (header `arm,episode,mean,std,runs`, one row per arm × grid
@@ -84,29 +120,51 @@ pub fn write_curves_csv(path: &Path, curves: &[Curve]) -> Result<()> {
     write_atomic(path, curves_text(curves))
 }
 
+/// Writes `curves.csv` with the sampled `curves` and the `evaluated` ones: as
+/// [`write_curves_csv`] when `evaluated` is empty, otherwise with the header
+/// `arm,curve,episode,mean,std,runs` (`curve` is `sampled` or `evaluated`).
+pub fn write_curves_csv_with(path: &Path, curves: &[Curve], evaluated: &[Curve]) -> Result<()> {
+    write_atomic(path, curves_text_with(curves, evaluated))
+}
+
 /// Writes `runs.csv` (header `arm,run,seed,episode,value`, one row per arm × run × grid
 /// point, ordered by arm, run, episode) to `path`; `labels[arm]` names each run's arm.
+/// When some run has an evaluated curve the header is `arm,run,seed,curve,episode,value`
+/// and each run's evaluated rows follow its sampled ones.
 pub fn write_runs_csv(path: &Path, labels: &[String], runs: &[RunResult]) -> Result<()> {
     write_atomic(path, runs_text(labels, runs))
 }
 
 /// Reads a `curves.csv` back: one [`Curve`] per arm, in order of first appearance, with
-/// the rows of each arm in file order. Malformed files give [`Error::Parse`] whose
-/// message starts with the line number (`line 4: mean: invalid number "x"`).
+/// the rows of each arm in file order (the sampled curves of a file that also has
+/// evaluated ones). Malformed files give [`Error::Parse`] whose message starts with the
+/// line number (`line 4: mean: invalid number "x"`).
 pub fn read_curves(path: &Path) -> Result<Vec<Curve>> {
+    read_curves_of(path, CurveKind::Sampled)
+}
+
+/// [`read_curves`] for the curves of `kind`: the evaluated ones are empty in a file
+/// without them.
+pub fn read_curves_of(path: &Path, kind: CurveKind) -> Result<Vec<Curve>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    parse_curves(&text).map_err(|message| Error::Parse {
+    let (sampled, evaluated) = parse_curve_sets(&text).map_err(|message| Error::Parse {
         path: path.to_path_buf(),
         message,
+    })?;
+    Ok(match kind {
+        CurveKind::Sampled => sampled,
+        CurveKind::Evaluated => evaluated,
     })
 }
 
-/// The records of a CSV text after its header line, which must be `header`: each as
-/// (line of the record's start, fields).
+/// The records of a CSV text after its header line, which must be `plain` or
+/// `with_kind`: whether it is the second, and each record as (line of the record's
+/// start, fields).
 fn records_after(
     text: &str,
-    header: &[&str],
-) -> std::result::Result<impl Iterator<Item = RecordResult>, String> {
+    plain: &[&str],
+    with_kind: &[&str],
+) -> std::result::Result<(bool, impl Iterator<Item = RecordResult>), String> {
     let mut records = ::csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -116,15 +174,16 @@ fn records_after(
     let (_, found) = records
         .next()
         .transpose()?
-        .ok_or_else(|| format!("line 1: empty file, expected header `{}`", header.join(",")))?;
-    if found != header {
+        .ok_or_else(|| format!("line 1: empty file, expected header `{}`", plain.join(",")))?;
+    if found != plain && found != with_kind {
         return Err(format!(
-            "line 1: expected header `{}`, found {:?}",
-            header.join(","),
+            "line 1: expected header `{}` (or `{}`), found {:?}",
+            plain.join(","),
+            with_kind.join(","),
             found.join(",")
         ));
     }
-    Ok(records)
+    Ok((found == with_kind, records))
 }
 
 /// One record: the line it starts on and its fields, or a one-line message.
@@ -139,26 +198,61 @@ fn record(r: std::result::Result<::csv::StringRecord, ::csv::Error>) -> RecordRe
     }
 }
 
+/// A record's fields without its `curve` column (at `at`, when the file has one) and the
+/// kind that column names (sampled without one); `n` fields are expected in all.
+fn split_kind(
+    line: usize,
+    mut fields: Vec<String>,
+    at: Option<usize>,
+    n: usize,
+) -> std::result::Result<(CurveKind, Vec<String>), String> {
+    if fields.len() != n {
+        return Err(format!(
+            "line {line}: expected {n} fields, found {}",
+            fields.len()
+        ));
+    }
+    let Some(at) = at else {
+        return Ok((CurveKind::Sampled, fields));
+    };
+    let name = fields.remove(at);
+    let kind = CurveKind::from_name(&name).ok_or_else(|| {
+        format!("line {line}: curve: expected \"sampled\" or \"evaluated\", found {name:?}")
+    })?;
+    Ok((kind, fields))
+}
+
 /// Parses the text of a `curves.csv`; the error is a one-line message with the line
 /// number.
+#[cfg(test)]
 pub(crate) fn parse_curves(text: &str) -> std::result::Result<Vec<Curve>, String> {
-    let records = records_after(text, &CURVES_HEADER)?;
-    let mut curves: Vec<Curve> = Vec::new();
-    let mut index: HashMap<String, usize> = HashMap::new();
+    Ok(parse_curve_sets(text)?.0)
+}
+
+/// Parses the text of a `curves.csv` into its sampled and its evaluated curves (empty
+/// without a `curve` column); the error is a one-line message with the line number.
+pub(crate) fn parse_curve_sets(
+    text: &str,
+) -> std::result::Result<(Vec<Curve>, Vec<Curve>), String> {
+    let (with_kind, records) = records_after(text, &CURVES_HEADER, &CURVES_HEADER_EVAL)?;
+    let (at, n) = if with_kind { (Some(1), 6) } else { (None, 5) };
+    let mut sets: [Vec<Curve>; 2] = [Vec::new(), Vec::new()];
+    let mut index: HashMap<(CurveKind, String), usize> = HashMap::new();
     for record in records {
         let (line, fields) = record?;
-        let [label, episode, mean, std, runs]: [String; 5] =
-            fields.try_into().map_err(|f: Vec<String>| {
-                format!("line {line}: expected 5 fields, found {}", f.len())
-            })?;
+        let (kind, fields) = split_kind(line, fields, at, n)?;
+        let [label, episode, mean, std, runs]: [String; 5] = fields
+            .try_into()
+            .map_err(|_| format!("line {line}: expected {n} fields"))?;
         let episode: u64 = parse_field(line, "episode", &episode)?;
         let mean: f64 = parse_field(line, "mean", &mean)?;
         let std: f64 = parse_field(line, "std", &std)?;
         let runs: usize = parse_field(line, "runs", &runs)?;
-        let i = match index.get(&label) {
+        let curves = &mut sets[kind as usize];
+        let i = match index.get(&(kind, label.clone())) {
             Some(&i) => i,
             None => {
-                index.insert(label.clone(), curves.len());
+                index.insert((kind, label.clone()), curves.len());
                 curves.push(Curve {
                     label,
                     episodes: Vec::new(),
@@ -188,13 +282,15 @@ pub(crate) fn parse_curves(text: &str) -> std::result::Result<Vec<Curve>, String
         c.mean.push(mean);
         c.std.push(std);
     }
-    Ok(curves)
+    let [sampled, evaluated] = sets;
+    Ok((sampled, evaluated))
 }
 
 /// Reads a `runs.csv` back as the experiment it holds: arms in order of first
-/// appearance, each run's curve bit for bit. The file keeps only the curves, so each
-/// run's `best_return` is NaN, its `episodes` the last grid point and its `final_center`
-/// empty. Malformed files give [`Error::Parse`] whose message starts with the line number.
+/// appearance, each run's curves bit for bit (the evaluated ones too, when the file has
+/// them). The file keeps only the curves, so each run's `best_return` is NaN, its
+/// `episodes` the last grid point and its `final_center` empty. Malformed files give
+/// [`Error::Parse`] whose message starts with the line number.
 pub fn read_runs(path: &Path) -> Result<ExperimentResult> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     parse_runs(&text).map_err(|message| Error::Parse {
@@ -210,12 +306,14 @@ fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
     let mut index: HashMap<(usize, usize), usize> = HashMap::new();
     // the line of each run's last row, for errors found after the loop
     let mut lines: HashMap<(usize, usize), usize> = HashMap::new();
-    for record in records_after(text, &RUNS_HEADER)? {
+    let (with_kind, records) = records_after(text, &RUNS_HEADER, &RUNS_HEADER_EVAL)?;
+    let (at, n) = if with_kind { (Some(3), 6) } else { (None, 5) };
+    for record in records {
         let (line, fields) = record?;
-        let [label, run, seed, episode, value]: [String; 5] =
-            fields.try_into().map_err(|f: Vec<String>| {
-                format!("line {line}: expected 5 fields, found {}", f.len())
-            })?;
+        let (kind, fields) = split_kind(line, fields, at, n)?;
+        let [label, run, seed, episode, value]: [String; 5] = fields
+            .try_into()
+            .map_err(|_| format!("line {line}: expected {n} fields"))?;
         let run: usize = parse_field(line, "run", &run)?;
         let seed: u64 = parse_field(line, "seed", &seed)?;
         let episode: u64 = parse_field(line, "episode", &episode)?;
@@ -238,6 +336,8 @@ fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
                     best_return: f64::NAN,
                     episodes: 0,
                     final_center: Vec::new(),
+                    eval_grid: Vec::new(),
+                    eval_values: Vec::new(),
                 },
             });
             runs.len() - 1
@@ -249,7 +349,11 @@ fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
                 labels[arm], h.seed
             ));
         }
-        if let Some(&last) = h.grid.last()
+        let (grid, values) = match kind {
+            CurveKind::Sampled => (&mut h.grid, &mut h.values),
+            CurveKind::Evaluated => (&mut h.eval_grid, &mut h.eval_values),
+        };
+        if let Some(&last) = grid.last()
             && episode <= last
         {
             return Err(format!(
@@ -257,25 +361,34 @@ fn parse_runs(text: &str) -> std::result::Result<ExperimentResult, String> {
                 labels[arm]
             ));
         }
-        h.grid.push(episode);
-        h.values.push(value);
-        h.episodes = episode;
+        grid.push(episode);
+        values.push(value);
+        if kind == CurveKind::Sampled {
+            h.episodes = episode;
+        }
         lines.insert((arm, run), line);
     }
     runs.sort_by_key(|r| (r.arm, r.history.run));
     // an arm's curve is taken over its runs point by point: they must share one grid
     for pair in runs.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
-        if a.arm == b.arm && a.history.grid != b.history.grid {
-            return Err(format!(
-                "line {}: run {} of {:?} has other episodes than run {} ({} points, not {})",
-                lines[&(b.arm, b.history.run)],
-                b.history.run,
-                labels[b.arm],
-                a.history.run,
-                b.history.grid.len(),
-                a.history.grid.len()
-            ));
+        for kind in [CurveKind::Sampled, CurveKind::Evaluated] {
+            let (ga, gb) = (a.history.curve(kind).0, b.history.curve(kind).0);
+            if a.arm == b.arm && ga != gb {
+                let what = match kind {
+                    CurveKind::Sampled => "episodes",
+                    CurveKind::Evaluated => "evaluated episodes",
+                };
+                return Err(format!(
+                    "line {}: run {} of {:?} has other {what} than run {} ({} points, not {})",
+                    lines[&(b.arm, b.history.run)],
+                    b.history.run,
+                    labels[b.arm],
+                    a.history.run,
+                    gb.len(),
+                    ga.len()
+                ));
+            }
         }
     }
     Ok(ExperimentResult::from_runs(labels, runs))
@@ -493,6 +606,8 @@ mod tests {
                 best_return: 0.0,
                 episodes: 20,
                 final_center: vec![],
+                eval_grid: vec![],
+                eval_values: vec![],
             },
         };
         let labels = vec!["p,q".to_string(), "r".to_string()];
@@ -518,6 +633,8 @@ mod tests {
                 values,
                 best_return: f64::NAN,
                 final_center: vec![],
+                eval_grid: vec![],
+                eval_values: vec![],
             },
         };
         let labels = vec!["with \"quotes\", commas".to_string(), "b".to_string()];
@@ -600,5 +717,81 @@ mod tests {
                 "{text:?}: got {err:?}, want {want:?}"
             );
         }
+    }
+
+    #[test]
+    fn evaluated_curves_add_a_curve_column_and_read_back() {
+        let sampled = vec![curve("a", vec![1.0, 2.0], vec![0.5, 0.25])];
+        let evaluated = vec![Curve {
+            episodes: vec![0, 20, 40],
+            ..curve(
+                "a",
+                vec![-1.0, 0.1 + 0.2, 3.0],
+                vec![0.0, 1.0, f64::INFINITY],
+            )
+        }];
+        let text = curves_text_with(&sampled, &evaluated);
+        assert_eq!(
+            text,
+            "arm,curve,episode,mean,std,runs\n\
+             a,sampled,20,1,0.5,3\na,sampled,40,2,0.25,3\n\
+             a,evaluated,0,-1,0,3\na,evaluated,20,0.30000000000000004,1,3\n\
+             a,evaluated,40,3,inf,3\n"
+        );
+        assert_eq!(
+            parse_curve_sets(&text).unwrap(),
+            (sampled.clone(), evaluated)
+        );
+        // without evaluated curves: the old five columns, byte for byte
+        assert_eq!(curves_text_with(&sampled, &[]), curves_text(&sampled));
+        let bad = "arm,curve,episode,mean,std,runs\na,other,20,1,0,3\n";
+        let err = parse_curve_sets(bad).unwrap_err();
+        assert!(err.starts_with("line 2: curve: expected"), "{err}");
+        let short = "arm,curve,episode,mean,std,runs\na,sampled,20,1,0\n";
+        let err = parse_curve_sets(short).unwrap_err();
+        assert!(
+            err.starts_with("line 2: expected 6 fields, found 5"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn runs_with_evaluated_curves_read_back_bit_for_bit() {
+        let run = |arm, run, last: f64| RunResult {
+            arm,
+            history: RunHistory {
+                run,
+                seed: 10 + run as u64,
+                grid: vec![10, 20],
+                values: vec![-1.5, last],
+                best_return: f64::NAN,
+                episodes: 20,
+                final_center: vec![],
+                eval_grid: vec![0, 20],
+                eval_values: vec![-2.0, 1.0 / 3.0 + last],
+            },
+        };
+        let labels = vec!["a".to_string(), "b".to_string()];
+        let runs = vec![run(0, 0, 1.0), run(0, 1, 2.0), run(1, 0, 5.0)];
+        let text = runs_text(&labels, &runs);
+        assert!(text.starts_with(
+            "arm,run,seed,curve,episode,value\n\
+             a,0,10,sampled,10,-1.5\na,0,10,sampled,20,1\n\
+             a,0,10,evaluated,0,-2\na,0,10,evaluated,20,1.3333333333333333\n\
+             a,1,11,sampled,10,-1.5\n"
+        ));
+        let back = parse_runs(&text).unwrap();
+        let text_of = |r: &[RunResult]| serde_json::to_string(r).unwrap();
+        assert_eq!(text_of(&back.runs), text_of(&runs));
+        assert_eq!(back.evaluated.len(), 2);
+        assert_eq!(
+            back.evaluated[0].mean[1],
+            (runs[0].history.eval_values[1] + runs[1].history.eval_values[1]) / 2.0
+        );
+        // an arm's runs must share the evaluated grid too
+        let mut odd = runs.clone();
+        odd[1].history.eval_grid = vec![0, 30];
+        let err = parse_runs(&runs_text(&labels, &odd)).unwrap_err();
+        assert!(err.contains("other evaluated episodes"), "{err}");
     }
 }

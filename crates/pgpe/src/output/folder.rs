@@ -201,6 +201,8 @@ mod tests {
             arms: sys_and_no_sys(),
             log: Some("log.jsonl".into()),
             checkpoint_every: None,
+            eval_every: None,
+            eval_episodes: None,
         }
     }
 

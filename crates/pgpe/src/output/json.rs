@@ -1,13 +1,15 @@
 //! `summary.json`: the experiment's name, resolved config, seeds, per-arm results, the
 //! first arm against each other run by run (Wilcoxon signed-rank) and the error that
-//! stopped it, if any. Non-finite numbers are written as `null`.
+//! stopped it, if any. Non-finite numbers are written as `null`. With evaluated curves
+//! (`eval_every`) each arm has an `evaluated` entry and `paired_evaluated` pairs the
+//! evaluated values; without them neither key is written.
 
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::write_atomic;
-use crate::experiment::{ExperimentConfig, ExperimentResult, Paired};
+use crate::experiment::{Curve, CurveKind, ExperimentConfig, ExperimentResult, Paired};
 use crate::rng::{Stream, derive_seed};
 use crate::{Error, Result};
 
@@ -31,6 +33,32 @@ pub struct SummaryArm {
     pub runs: usize,
     /// The best single return over the arm's finished runs (`None` without any).
     pub best_return: Option<f64>,
+    /// The arm's evaluated curve (`eval_every`): final mean and std, AUC; absent without.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub evaluated: Option<SummaryCurve>,
+}
+
+/// The scalars of one evaluated curve in `summary.json`; non-finite numbers are `None`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SummaryCurve {
+    /// Mean over runs of the final value.
+    pub final_mean: Option<f64>,
+    /// Standard deviation over runs of the final value.
+    pub final_std: Option<f64>,
+    /// Average of the mean curve over its points.
+    pub auc: Option<f64>,
+}
+
+impl SummaryCurve {
+    /// The scalars of `curve`.
+    fn of(curve: &Curve) -> Self {
+        let s = curve.summary();
+        SummaryCurve {
+            final_mean: finite(s.final_mean),
+            final_std: finite(s.final_std),
+            auc: finite(s.auc),
+        }
+    }
 }
 
 /// The contents of `summary.json`, serialised in this field order.
@@ -48,6 +76,9 @@ pub struct Summary<'a, E> {
     pub arms: Vec<SummaryArm>,
     /// The first arm against each other arm, run by run ([`ExperimentResult::paired`]).
     pub paired: Vec<Paired>,
+    /// The same on the evaluated curves' last values (absent without evaluated curves).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub paired_evaluated: Vec<Paired>,
     /// The message of the error that stopped the experiment, if any.
     pub error: Option<String>,
 }
@@ -79,6 +110,7 @@ impl<'a, E> Summary<'a, E> {
                     auc: finite(s.auc),
                     runs: s.runs,
                     best_return: best.and_then(finite),
+                    evaluated: result.evaluated.get(i).map(SummaryCurve::of),
                 }
             })
             .collect();
@@ -91,6 +123,10 @@ impl<'a, E> Summary<'a, E> {
                 .collect(),
             arms,
             paired: result.paired(),
+            paired_evaluated: match result.evaluated.is_empty() {
+                true => Vec::new(),
+                false => result.paired_on(CurveKind::Evaluated, 0, None),
+            },
             error: failure.map(|e| e.to_string()),
         }
     }
@@ -230,6 +266,8 @@ mod tests {
             arms: cfg.arms,
             log: None,
             checkpoint_every: None,
+            eval_every: None,
+            eval_episodes: None,
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("summary.json");
@@ -250,5 +288,34 @@ mod tests {
             Error::Io { path: p, .. } => assert_eq!(p, path),
             other => panic!("expected Error::Io, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn evaluated_curves_add_their_entries_only_when_present() {
+        let (cfg, result) = sample();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("summary.json");
+        write_summary_json(&path, &cfg, &result, None).unwrap();
+        let plain = std::fs::read_to_string(&path).unwrap();
+        assert!(!plain.contains("evaluated"), "{plain}");
+        // each run evaluated at 0 and 30: arm a's runs end at 1 and 2, arm b's at 0 and 0
+        let mut runs = result.runs.clone();
+        for (r, last) in runs.iter_mut().zip([1.0, 2.0, 0.0, 0.0]) {
+            r.history.eval_grid = vec![0, 30];
+            r.history.eval_values = vec![f64::NAN, last];
+        }
+        let result = ExperimentResult::from_runs(result.labels.clone(), runs);
+        write_summary_json(&path, &cfg, &result, None).unwrap();
+        let v = read(&path);
+        let arm = &v["arms"][0]["evaluated"];
+        assert_eq!(arm["final_mean"].as_f64(), Some(1.5));
+        assert_eq!(arm["final_std"].as_f64(), Some(0.5f64.sqrt()));
+        assert_eq!(arm["auc"], Value::Null, "the NaN first point");
+        let paired = &v["paired_evaluated"][0];
+        assert_eq!(
+            (paired["pairs"].as_u64(), paired["ahead"].as_u64()),
+            (Some(2), Some(2))
+        );
+        assert_eq!(paired["mean_difference"].as_f64(), Some(1.5));
     }
 }

@@ -8,6 +8,11 @@
 //! | `runs.csv` | `arm,run,seed,episode,value`: one row per arm × run × grid point |
 //! | `summary.json` | name, resolved config, seeds, per-arm final mean/std, AUC, best return, the first arm against each other run by run, error |
 //! | `curves.svg`, `curves.png` | mean ± ½ std per arm, the paper's figure style (feature `plot`) |
+//! | `evaluated.svg`, `evaluated.png` | the same of the evaluated curves (only with `eval_every`) |
+//!
+//! With `eval_every` the CSV files gain a `curve` column (`sampled` or `evaluated`):
+//! `arm,curve,episode,mean,std,runs` and `arm,run,seed,curve,episode,value`, and each arm
+//! of `summary.json` an `evaluated` entry; without it every file keeps its old form.
 //!
 //! Floats are written with Rust's `{}` (the shortest representation that reads back bit
 //! for bit), so [`read_curves`] recovers exactly the curves that were written; `pgpe plot
@@ -57,11 +62,16 @@ pub use atomic::{temp_path, write_atomic, write_atomic_with};
 pub use best::{best_file_name, best_run, save_best_runs};
 pub use checkpoints::{CHECKPOINTS_DIR, CheckpointDir};
 pub use complete::Gap;
-pub use csv::{read_curves, read_runs, write_curves_csv, write_runs_csv};
+pub use csv::{
+    read_curves, read_curves_of, read_runs, write_curves_csv, write_curves_csv_with, write_runs_csv,
+};
 pub use folder::{FolderRun, Start, log_path, run_in_folder};
-pub use json::{Summary, SummaryArm, write_summary_json};
+pub use json::{Summary, SummaryArm, SummaryCurve, write_summary_json};
 #[cfg(feature = "plot")]
-pub use plot::{DEFAULT_Y_LABEL, X_LABEL, ensure_font, plot_curves, plot_curves_with};
+pub use plot::{
+    DEFAULT_Y_LABEL, EVALUATED_Y_LABEL, UPDATES_X_LABEL, X_LABEL, ensure_font, plot_curves,
+    plot_curves_on, plot_curves_with,
+};
 pub use saved::SavedController;
 pub use status::{PACE_RUNS, PARTIAL_DIR, State, Status, Stint, status, status_at, write_partial};
 pub use store::{
@@ -80,10 +90,15 @@ pub const SUMMARY_JSON: &str = "summary.json";
 pub const CURVES_SVG: &str = "curves.svg";
 /// File name of the raster figure.
 pub const CURVES_PNG: &str = "curves.png";
+/// File name of the vector figure of the evaluated curves.
+pub const EVALUATED_SVG: &str = "evaluated.svg";
+/// File name of the raster figure of the evaluated curves.
+pub const EVALUATED_PNG: &str = "evaluated.png";
 
 /// Writes the output files of an experiment into `dir`, creating it (and its parents)
 /// if needed: `curves.csv`, `runs.csv`, with feature `plot` `curves.svg` and
-/// `curves.png` (titled with `cfg.name`), and last `summary.json`, each atomically
+/// `curves.png` (titled with `cfg.name`; with evaluated curves also `evaluated.svg` and
+/// `evaluated.png`), and last `summary.json`, each atomically
 /// ([`write_atomic`]). `failure` is the error that stopped the experiment, if any
 /// (`result` then holds the finished runs); it is recorded in `summary.json`. Returns
 /// the files written, in that order.
@@ -99,7 +114,7 @@ pub fn write_experiment<E: Serialize>(
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut written = Vec::new();
     let path = dir.join(CURVES_CSV);
-    write_curves_csv(&path, &result.curves)?;
+    write_curves_csv_with(&path, &result.curves, &result.evaluated)?;
     written.push(path);
     let path = dir.join(RUNS_CSV);
     write_runs_csv(&path, &result.labels, &result.runs)?;
@@ -109,6 +124,12 @@ pub fn write_experiment<E: Serialize>(
         let (svg, png) = (dir.join(CURVES_SVG), dir.join(CURVES_PNG));
         plot_curves(&result.curves, &cfg.name, &svg, &png)?;
         written.extend([svg, png]);
+        if !result.evaluated.is_empty() {
+            let (svg, png) = (dir.join(EVALUATED_SVG), dir.join(EVALUATED_PNG));
+            let y = EVALUATED_Y_LABEL;
+            plot_curves_with(&result.evaluated, &cfg.name, y, &svg, &png)?;
+            written.extend([svg, png]);
+        }
     }
     // last: a summary.json beside the other outputs says they are all written
     let path = dir.join(SUMMARY_JSON);
@@ -158,6 +179,8 @@ pub(crate) mod tests {
                 .collect(),
             log: None,
             checkpoint_every: None,
+            eval_every: None,
+            eval_episodes: None,
         };
         let mut runs = Vec::new();
         for arm in 0..2 {
@@ -173,6 +196,8 @@ pub(crate) mod tests {
                         best_return: -0.5 + k,
                         episodes: 30,
                         final_center: vec![0.0],
+                        eval_grid: vec![],
+                        eval_values: vec![],
                     },
                 });
             }
@@ -193,6 +218,7 @@ pub(crate) mod tests {
                 labels,
                 runs,
                 curves,
+                evaluated: Vec::new(),
             },
         )
     }

@@ -19,8 +19,12 @@ use crate::{Error, Result};
 
 /// Label of the x axis.
 pub const X_LABEL: &str = "training episodes";
+/// Label of the x axis per strategy update ([`Curve::per_update`]).
+pub const UPDATES_X_LABEL: &str = "strategy updates";
 /// Label of the y axis used by [`plot_curves`].
 pub const DEFAULT_Y_LABEL: &str = "return (mean of last episodes)";
+/// Label of the y axis of the evaluated curves (`eval_every`).
+pub const EVALUATED_Y_LABEL: &str = "return of the centre (held-out starts)";
 
 /// Figure size in pixels (SVG user units).
 const SIZE: (u32, u32) = (900, 560);
@@ -66,17 +70,30 @@ pub fn plot_curves(curves: &[Curve], title: &str, svg: &Path, png: &Path) -> Res
     plot_curves_with(curves, title, DEFAULT_Y_LABEL, svg, png)
 }
 
-/// Draws `curves` to `svg` and `png` (900 × 560): for each arm, in its own colour, a line
-/// of the mean over a translucent band of mean ± ½ std, a legend of the labels in the
-/// lower right, `title` above, x axis [`X_LABEL`] and y axis `y_label`.
-///
-/// Non-finite points are left out (the line breaks there); a curve with a single point
-/// is drawn as a dot; flat or empty data get a unit-wide y range. Each file is written
-/// atomically ([`write_atomic`]). Errors are [`Error::Plot`] naming the figure.
+/// Draws `curves` to `svg` and `png` (900 × 560) with the x axis labelled [`X_LABEL`];
+/// see [`plot_curves_on`].
 pub fn plot_curves_with(
     curves: &[Curve],
     title: &str,
     y_label: &str,
+    svg: &Path,
+    png: &Path,
+) -> Result<()> {
+    plot_curves_on(curves, title, (X_LABEL, y_label), svg, png)
+}
+
+/// Draws `curves` to `svg` and `png` (900 × 560): for each arm, in its own colour, a line
+/// of the mean over a translucent band of mean ± ½ std, a legend of the labels in the
+/// lower right, `title` above, the axes labelled `(x_label, y_label)` (x is each curve's
+/// `episodes`, whatever they count).
+///
+/// Non-finite points are left out (the line breaks there); a curve with a single point
+/// is drawn as a dot; flat or empty data get a unit-wide y range. Each file is written
+/// atomically ([`write_atomic`]). Errors are [`Error::Plot`] naming the figure.
+pub fn plot_curves_on(
+    curves: &[Curve],
+    title: &str,
+    (x_label, y_label): (&str, &str),
     svg: &Path,
     png: &Path,
 ) -> Result<()> {
@@ -93,14 +110,14 @@ pub fn plot_curves_with(
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
-        draw(&root, curves, title, y_label).map_err(|m| fail(svg, m))?;
+        draw(&root, curves, title, (x_label, y_label)).map_err(|m| fail(svg, m))?;
     }
     write_atomic(svg, text).map_err(|e| as_plot(svg, e))?;
     // plotters writes the PNG itself and picks the format by the extension, which the
     // temporary name keeps
     write_atomic_with(png, |tmp| {
         let root = BitMapBackend::new(tmp, SIZE).into_drawing_area();
-        draw(&root, curves, title, y_label).map_err(|m| fail(png, m))
+        draw(&root, curves, title, (x_label, y_label)).map_err(|m| fail(png, m))
     })
     .map_err(|e| as_plot(png, e))
 }
@@ -206,7 +223,7 @@ fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     curves: &[Curve],
     title: &str,
-    y_label: &str,
+    (x_label, y_label): (&str, &str),
 ) -> std::result::Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(e)?;
@@ -221,7 +238,7 @@ fn draw<DB: DrawingBackend>(
         .map_err(e)?;
     chart
         .configure_mesh()
-        .x_desc(X_LABEL)
+        .x_desc(x_label)
         .y_desc(y_label)
         .axis_desc_style((FONT, 18))
         .label_style((FONT, 15))

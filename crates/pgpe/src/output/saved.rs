@@ -212,6 +212,8 @@ mod tests {
             arms: vec![],
             log: None,
             checkpoint_every: None,
+            eval_every: None,
+            eval_episodes: None,
         };
         let mut r = RunResult {
             arm: 0,
@@ -223,6 +225,8 @@ mod tests {
                 best_return: -1.0,
                 episodes: 20,
                 final_center: vec![0.5, 0.25],
+                eval_grid: vec![],
+                eval_values: vec![],
             },
         };
         let s = SavedController::of_run(&cfg, &r, 60);

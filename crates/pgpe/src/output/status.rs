@@ -22,7 +22,7 @@ use serde::de::DeserializeOwned;
 
 use super::{
     CURVES_CSV, EXPERIMENT_JSON, Gap, RUNS_DIR, RunStore, Writer, complete, run_file_name,
-    write_curves_csv,
+    write_curves_csv_with,
 };
 use crate::experiment::{ExperimentConfig, ExperimentResult};
 use crate::{Error, Result};
@@ -160,7 +160,8 @@ pub fn status_at<E: Serialize + DeserializeOwned>(
 pub fn write_partial<E>(dir: &Path, status: &Status<E>) -> Result<PathBuf> {
     let out = dir.join(PARTIAL_DIR);
     std::fs::create_dir_all(&out).map_err(|e| Error::io(&out, e))?;
-    write_curves_csv(&out.join(CURVES_CSV), &status.result.curves)?;
+    let result = &status.result;
+    write_curves_csv_with(&out.join(CURVES_CSV), &result.curves, &result.evaluated)?;
     #[cfg(feature = "plot")]
     {
         let curves = partial_curves(status);
