@@ -73,7 +73,14 @@ fn parse_experiment(text: &str, path: &Path) -> Result<(Experiment, Option<Curri
     Ok((cfg, curriculum))
 }
 
-const TOP_LEVEL: [&str; 4] = ["init", "window", "record_every", "name"];
+const TOP_LEVEL: [&str; 6] = [
+    "init",
+    "window",
+    "record_every",
+    "name",
+    "eval_every",
+    "eval_episodes",
+];
 
 fn parse_value(text: &str) -> toml::Value {
     toml::from_str::<toml::Table>(&format!("v = {text}"))

@@ -118,3 +118,31 @@ fn evaluated_curves_ride_beside_the_sampled_ones() {
     let o = pgpe(&["plot", d, "--x", "generations"]);
     assert!(!o.status.success());
 }
+
+#[test]
+fn train_reports_the_evaluated_centre_only_when_asked() {
+    let train = |extra: &[&str]| {
+        let mut args = vec!["train", "--env", "cartpole", "--episodes", "100", "--json"];
+        args.extend(extra);
+        let v: serde_json::Value = serde_json::from_str(&ok(&pgpe(&args))).unwrap();
+        v
+    };
+    let plain = train(&[]);
+    assert!(plain.get("evaluated_final").is_none());
+    let with = train(&["--set", "eval_every=50", "--set", "eval_episodes=3"]);
+    assert!(with["evaluated_final"].is_f64(), "{with}");
+    // the training itself is the same
+    assert_eq!(with["final_mean"], plain["final_mean"]);
+    assert_eq!(with["center"], plain["center"]);
+    assert_eq!(with["config"]["eval_every"], 50);
+    let o = pgpe(&[
+        "train",
+        "--env",
+        "cartpole",
+        "--set",
+        "eval_episodes=0",
+        "--set",
+        "eval_every=5",
+    ]);
+    assert_bad(&o, "eval_episodes");
+}

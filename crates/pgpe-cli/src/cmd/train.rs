@@ -35,7 +35,8 @@ pub struct TrainArgs {
     seed: u64,
     /// Override a setting: `KEY=VALUE` with KEY a strategy field (`learning_rate`,
     /// `strategy.samples`), `env.FIELD`, `policy.FIELD`, or one of `init`, `window`,
-    /// `record_every`; VALUE in TOML syntax (strings may be bare). Repeatable.
+    /// `record_every`, `eval_every`, `eval_episodes`; VALUE in TOML syntax (strings may be
+    /// bare). Repeatable.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     sets: Vec<String>,
     /// Save the final center with its environment, controller and seed as JSON (for
@@ -97,8 +98,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
     // what was trained: the built config (`--set env.kind=…` may replace `--env`)
     let env = cfg.env.label();
     let strategy = cfg.arms[0].strategy.kind();
+    let evaluated = history.eval_values.last().copied();
     if args.json {
-        let out = json!({
+        let mut out = json!({
             "env": env,
             "strategy": strategy,
             "seed": cfg.seed,
@@ -110,6 +112,9 @@ pub fn run(args: TrainArgs) -> Result<()> {
             "wall_s": wall,
             "config": cfg,
         });
+        if let Some(value) = evaluated {
+            out["evaluated_final"] = json!(value);
+        }
         outln!("{out}");
     } else {
         outln!(
@@ -119,6 +124,10 @@ pub fn run(args: TrainArgs) -> Result<()> {
             history.final_value(),
             history.best_return
         );
+        if let Some(value) = evaluated {
+            let starts = cfg.train_config().eval.map_or(0, |e| e.episodes);
+            outln!("the centre on {starts} held-out starts, no exploration: {value:.3}");
+        }
         if args.print_center {
             outln!("center = {:?}", history.final_center);
         }

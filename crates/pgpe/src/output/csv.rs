@@ -236,7 +236,7 @@ pub(crate) fn parse_curve_sets(
 ) -> std::result::Result<(Vec<Curve>, Vec<Curve>), String> {
     let (with_kind, records) = records_after(text, &CURVES_HEADER, &CURVES_HEADER_EVAL)?;
     let (at, n) = if with_kind { (Some(1), 6) } else { (None, 5) };
-    let mut sets: [Vec<Curve>; 2] = [Vec::new(), Vec::new()];
+    let (mut sampled, mut evaluated) = (Vec::new(), Vec::new());
     let mut index: HashMap<(CurveKind, String), usize> = HashMap::new();
     for record in records {
         let (line, fields) = record?;
@@ -248,7 +248,10 @@ pub(crate) fn parse_curve_sets(
         let mean: f64 = parse_field(line, "mean", &mean)?;
         let std: f64 = parse_field(line, "std", &std)?;
         let runs: usize = parse_field(line, "runs", &runs)?;
-        let curves = &mut sets[kind as usize];
+        let curves: &mut Vec<Curve> = match kind {
+            CurveKind::Sampled => &mut sampled,
+            CurveKind::Evaluated => &mut evaluated,
+        };
         let i = match index.get(&(kind, label.clone())) {
             Some(&i) => i,
             None => {
@@ -282,7 +285,6 @@ pub(crate) fn parse_curve_sets(
         c.mean.push(mean);
         c.std.push(std);
     }
-    let [sampled, evaluated] = sets;
     Ok((sampled, evaluated))
 }
 
