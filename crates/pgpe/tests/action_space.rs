@@ -168,7 +168,8 @@ fn enac_single_update_by_hand() {
     let g = [[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [2.0, -1.0]];
     let returns: Vec<f64> = g.iter().map(|r| 2.0 * r[0] - r[1] + 5.0).collect();
     let scores: Vec<f64> = g.iter().flat_map(|r| [r[0], r[1] / c]).collect();
-    let cfg = |normalize| {
+    // Undamped (damping = 0), without a step limit unless `max_step` says.
+    let cfg = |normalize, max_step| {
         StrategyConfig::Enac(EnacConfig {
             learning_rate: 0.5,
             batch_size: 4,
@@ -176,13 +177,20 @@ fn enac_single_update_by_hand() {
             perturb_prob: 1.0,
             normalize,
             ridge: 1e-3,
+            damping: 0.0,
+            max_step,
         })
     };
-    let (w, sigma) = one_update(cfg(false), &returns, &scores);
+    let (w, sigma) = one_update(cfg(false, f64::INFINITY), &returns, &scores);
     assert!((w - 1.0).abs() < 1e-9, "{w}");
     assert!((sigma - (-2.5f64).exp()).abs() < 1e-9, "{sigma}");
     let r5 = 5.0f64.sqrt();
-    let (w, sigma) = one_update(cfg(true), &returns, &scores);
+    let (w, sigma) = one_update(cfg(true, f64::INFINITY), &returns, &scores);
+    assert!((w - 0.5 * 2.0 / r5).abs() < 1e-9, "{w}");
+    assert!((sigma - (-2.0 - 0.5 / r5).exp()).abs() < 1e-9, "{sigma}");
+    // The plain step α·β = [1, −0.5] has length √5/2 > 0.5: shortened to length 0.5, the
+    // same step as the normalised one above.
+    let (w, sigma) = one_update(cfg(false, 0.5), &returns, &scores);
     assert!((w - 0.5 * 2.0 / r5).abs() < 1e-9, "{w}");
     assert!((sigma - (-2.0 - 0.5 / r5).exp()).abs() < 1e-9, "{sigma}");
 }

@@ -4,24 +4,44 @@
 //! exploration, the paper's comparison method (§3): the same policy, expln
 //! parametrisation, perturbation probability p and scores as REINFORCE
 //! ([`explore`](super::explore)). Per batch of N episodes with returns Rₙ and scores
-//! Gₙ = Σ_t ∇_θ log π(a_t|s_t), θ = [w, s] (K = P + A components), the returns are
-//! regressed on the scores and a constant (the critic):
+//! Gₙ = Σ_t ∇_θ log π(a_t|s_t), θ = [w, s] (K = P + A components; σ = expln(s) is part
+//! of θ and moves with the same natural gradient), the returns are regressed on the
+//! scores and a constant (the critic):
 //!
 //! ```text
-//! Rₙ ≈ Gₙ·β + c,   [β; c] = (ΨᵀΨ + λ D)⁻¹ ΨᵀR,   Ψ = [G, 1] (N × (K+1))
-//! D = diag(1, …, 1, 0)                          (the constant c is not shrunk)
-//! λ = ridge·tr(GᵀG)/K   when N < K + 1 or ΨᵀΨ is singular, else 0
-//! θ ← θ + α β   (default)   or   θ ← θ + α β/‖β‖   (normalize = true)
+//! Rₙ ≈ Gₙ·β + c,   [β; c] = (ΨᵀΨ + D)⁻¹ ΨᵀR,   Ψ = [G, 1] (N × (K+1))
+//! D = diag(δ v₁ + λ, …, δ v_K + λ, 0)          (the constant c is not shrunk)
+//! v_k = Σₙ (G_{n,k} − Ḡ_k)²                    (N times the Fisher estimate's diagonal)
+//! λ = ridge·tr(GᵀG)/K   when N < K + 1 or ΨᵀΨ + D is singular, else 0
+//! Δθ = α β   (default)   or   α β/‖β‖   (normalize = true),
+//!      shortened to length max_step when longer;   θ ← θ + Δθ
 //! ```
 //!
-//! β is the natural gradient (the Fisher matrix cancels in the compatible-function
-//! regression); c, the baseline, is discarded. A batch without any perturbed step
-//! (G = 0, possible for small p) makes no step. The (K+1)² system is solved by Cholesky
-//! factorisation (ΨᵀΨ + λD is positive definite for λ > 0). Defaults (from the
-//! pole-balancing grid `experiments/tuning/cartpole_enac.toml`): α = 0.1, N = 40, σ_init
-//! = 2 (PyBrain 2008's e^{−2} ≈ 0.135 explores too little there), p = 1, ridge = 1e-3,
-//! plain steps (normalised natural-gradient steps were worse: the natural gradient is
-//! large along weakly excited directions, and normalising hides its magnitude).
+//! Eliminating c, β = (F̂ + δ diag F̂)⁻¹ ĝ with the centred Fisher estimate
+//! F̂ = (1/N) Σₙ (Gₙ − Ḡ)(Gₙ − Ḡ)ᵀ and ĝ = (1/N) Σₙ (Gₙ − Ḡ) Rₙ: δ = 0 is Peters &
+//! Schaal's natural gradient β = F̂⁻¹ĝ (the Fisher matrix cancels in the
+//! compatible-function regression), δ > 0 damps it towards the diagonally scaled
+//! vanilla gradient (Levenberg–Marquardt damping, invariant to rescaling any one
+//! parameter). c, the baseline, is discarded. A batch without any perturbed step (G = 0,
+//! possible for small p) makes no step. The (K+1)² system is solved by Cholesky
+//! factorisation (ΨᵀΨ + D is positive definite for λ > 0).
+//!
+//! Why the damping and the capped step (pole balancing, `experiments/fig01_cartpole.toml`):
+//! from a random start that pushes against θ̇ and ẋ the pole falls within ~30 steps,
+//! while θ, θ̇ and ẋ grow together; F̂ is then nearly singular along "more θ gain, less
+//! θ̇ gain", and the undamped natural gradient points there (cosine ≈ 0.09 with the
+//! vanilla gradient, estimated from 20 000 episodes), driving about half of the runs to
+//! a plateau near −340 where β ≈ 0 although the vanilla gradient still asks for more θ̇
+//! gain. Smaller or normalised undamped steps only reach the same plateau more slowly.
+//! Damping keeps every run on the balancing side; the cap keeps the first, large steps
+//! bounded, and the plain α β below it lets the steps shrink near the optimum (a
+//! normalised step of fixed length kept throwing converged runs out of balance).
+//!
+//! Defaults (10 and 40 runs × 4000 episodes of Fig. 1's task on several seeds):
+//! α = 1, max_step = 0.5, δ = 3, N = 40, σ_init = 2 (PyBrain 2008's e^{−2} ≈ 0.135
+//! explores too little there), p = 1, ridge = 1e-3, plain steps. `damping = 0` and
+//! `max_step = inf` give the undamped, uncapped least squares of Peters & Schaal's
+//! Table 1 (the settings of the grid `experiments/tuning/cartpole_enac.toml`).
 //!
 //! Candidate order of [`Strategy::ask`]: `batch_size` copies of w (the centre), every one
 //! played with the population's [`ActionNoise`](super::ActionNoise).
@@ -35,12 +55,14 @@
 //!    23(4):551–559, 2010, §3.
 //! 4. PyBrain, `pybrain/rl/learners/directsearch/enac.py` (least squares via the
 //!    pseudo-inverse).
+//! 5. D. W. Marquardt, "An algorithm for least-squares estimation of nonlinear
+//!    parameters", J. SIAM 11(2):431–441, 1963 (damping by the scaled diagonal).
 
 use serde::{Deserialize, Serialize};
 
 use super::explore::{ActionSearch, validate_common};
 use super::{Population, SearchSpace, Strategy, StrategyStats};
-use crate::error::check_positive;
+use crate::error::{check_non_negative, check_positive};
 
 use crate::{Error, Result};
 
@@ -48,7 +70,7 @@ use crate::{Error, Result};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnacConfig {
-    /// α, the step size (default: 0.1; the step length in θ-space when `normalize`).
+    /// α, the step size (default: 1; the step length in θ-space when `normalize`).
     pub learning_rate: f64,
     /// N, episodes per update (default: 40).
     pub batch_size: usize,
@@ -62,23 +84,32 @@ pub struct EnacConfig {
     /// Relative ridge, λ = ridge·tr(GᵀG)/K, used when the batch is smaller than K + 1 or
     /// the normal equations are singular (default: 1e-3).
     pub ridge: f64,
+    /// δ ≥ 0, the damping: δ times the centred diagonal of GᵀG is added to the normal
+    /// equations (default: 3; 0 = the undamped natural gradient).
+    pub damping: f64,
+    /// The longest step ‖Δθ‖; longer steps are shortened to it (default: 0.5; `inf` =
+    /// no limit).
+    #[serde(with = "crate::serde_float")]
+    pub max_step: f64,
 }
 
 impl Default for EnacConfig {
     fn default() -> Self {
         EnacConfig {
-            learning_rate: 0.1,
+            learning_rate: 1.0,
             batch_size: 40,
             sigma_init: 2.0,
             perturb_prob: 1.0,
             normalize: false,
             ridge: 1e-3,
+            damping: 3.0,
+            max_step: 0.5,
         }
     }
 }
 
 impl EnacConfig {
-    /// Checks every field; errors name the field (`ridge`).
+    /// Checks every field; errors name the field (`ridge`, `damping`, `max_step`).
     pub fn validate(&self) -> Result<()> {
         validate_common(
             self.learning_rate,
@@ -86,7 +117,15 @@ impl EnacConfig {
             self.sigma_init,
             self.perturb_prob,
         )?;
-        check_positive("ridge", self.ridge)
+        check_positive("ridge", self.ridge)?;
+        check_non_negative("damping", self.damping)?;
+        if self.max_step.is_nan() || self.max_step <= 0.0 {
+            return Err(Error::invalid(
+                "max_step",
+                format!("must be > 0 (inf: no limit), got {}", self.max_step),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -169,12 +208,14 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize, tol: f64) -> bool {
 }
 
 /// The eNAC least squares (module doc): writes [β; c] into `solution` (K + 1 entries)
-/// for returns R (N) and scores G (N × K, row-major), using `normal` ((K+1)² entries) as
-/// scratch. All zeros when G = 0.
+/// for returns R (N) and scores G (N × K, row-major) with damping δ = `damping` and the
+/// fallback ridge `ridge`, using `normal` ((K+1)² entries) as scratch. All zeros when
+/// G = 0.
 pub fn enac_solve(
     returns: &[f64],
     scores: &[f64],
     ridge: f64,
+    damping: f64,
     normal: &mut [f64],
     solution: &mut [f64],
 ) {
@@ -195,12 +236,22 @@ pub fn enac_solve(
             }
         }
     };
+    // δ v_k: ΨᵀΨ holds Σ G_k² on its diagonal and Σ G_k in its last row
+    let damp = |normal: &mut [f64]| {
+        if damping > 0.0 {
+            for i in 0..k {
+                let sum = normal[k * m + i];
+                normal[i * m + i] += damping * centred_square_sum(normal[i * m + i], sum, n);
+            }
+        }
+    };
     fill(normal, solution);
     let trace: f64 = (0..k).map(|i| normal[i * m + i]).sum();
     if trace <= 0.0 {
         solution.fill(0.0);
         return;
     }
+    damp(normal);
     let tol = 1e-12
         * normal
             .iter()
@@ -210,6 +261,7 @@ pub fn enac_solve(
         return;
     }
     fill(normal, solution);
+    damp(normal);
     let lambda = ridge * trace / k as f64;
     for i in 0..k {
         normal[i * m + i] += lambda;
@@ -217,6 +269,25 @@ pub fn enac_solve(
     if !cholesky_solve(normal, solution, m, tol) {
         solution.fill(0.0);
     }
+}
+
+/// Σₙ (xₙ − x̄)² from Σₙ xₙ² = `square_sum` and Σₙ xₙ = `sum` over `n` values (never
+/// below 0; 0 for n = 0).
+pub fn centred_square_sum(square_sum: f64, sum: f64, n: usize) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    (square_sum - sum * sum / n as f64).max(0.0)
+}
+
+/// The factor s of the step Δθ = s·β (module doc): α, or α/‖β‖ with `normalize`, reduced
+/// so that the step is no longer than `max_step`; 0 when ‖β‖ = 0. `norm` is ‖β‖.
+pub fn step_factor(alpha: f64, norm: f64, max_step: f64, normalize: bool) -> f64 {
+    if norm <= 0.0 {
+        return 0.0;
+    }
+    let length = if normalize { alpha } else { alpha * norm };
+    length.min(max_step) / norm
 }
 
 impl Strategy for Enac {
@@ -249,15 +320,15 @@ impl Strategy for Enac {
             returns,
             &self.scores,
             self.config.ridge,
+            self.config.damping,
             &mut self.normal,
             &mut self.rhs,
         );
-        let k = self.search.num_params();
-        self.search.step(
-            &self.rhs[..k],
-            self.config.learning_rate,
-            self.config.normalize,
-        );
+        let beta = &self.rhs[..self.search.num_params()];
+        let norm = beta.iter().map(|b| b * b).sum::<f64>().sqrt();
+        let c = &self.config;
+        let factor = step_factor(c.learning_rate, norm, c.max_step, c.normalize);
+        self.search.step(beta, factor, false);
         Ok(())
     }
 
@@ -289,7 +360,7 @@ mod tests {
         let returns: Vec<f64> = scores.chunks(2).map(|g| 2.0 * g[0] - g[1] + 5.0).collect();
         let mut normal = [0.0; 9];
         let mut sol = [0.0; 3];
-        enac_solve(&returns, &scores, 1e-3, &mut normal, &mut sol);
+        enac_solve(&returns, &scores, 1e-3, 0.0, &mut normal, &mut sol);
         for (x, want) in sol.iter().zip([2.0, -1.0, 5.0]) {
             assert!((x - want).abs() < 1e-12, "{sol:?}");
         }
@@ -306,6 +377,7 @@ mod tests {
             &[1.0, -1.0],
             &[1.0, 0.0, 0.0, 1.0],
             0.5,
+            0.0,
             &mut normal,
             &mut sol,
         );
@@ -314,7 +386,102 @@ mod tests {
             assert!((x - w).abs() < 1e-12, "{sol:?}");
         }
         // no perturbed step at all: no gradient
-        enac_solve(&[1.0, -1.0], &[0.0; 4], 0.5, &mut normal, &mut sol);
+        enac_solve(&[1.0, -1.0], &[0.0; 4], 0.5, 1.0, &mut normal, &mut sol);
         assert_eq!(sol, [0.0; 3]);
+    }
+
+    #[test]
+    fn damping_by_hand() {
+        // K = 2, N = 4, G = [[1, 1], [−1, −1], [1, 0], [−1, 0]] (Ḡ = 0, so the centred
+        // GᵀG is GᵀG = [[4, 2], [2, 2]]), R = [2, 0, 1, 1] (R̄ = 1, GᵀR = [2, 2]).
+        // δ = 0: [[4, 2], [2, 2]]·β = [2, 2] ⇒ β = [0, 1]; c = R̄ = 1.
+        // δ = 1: [[8, 2], [2, 4]]·β = [2, 2] ⇒ β = [4, 12]/28 = [1/7, 3/7]; c = 1.
+        let scores = [1.0, 1.0, -1.0, -1.0, 1.0, 0.0, -1.0, 0.0];
+        let returns = [2.0, 0.0, 1.0, 1.0];
+        let mut normal = [0.0; 9];
+        let mut sol = [0.0; 3];
+        for (damping, want) in [(0.0, [0.0, 1.0, 1.0]), (1.0, [1.0 / 7.0, 3.0 / 7.0, 1.0])] {
+            enac_solve(&returns, &scores, 1e-3, damping, &mut normal, &mut sol);
+            for (x, w) in sol.iter().zip(want) {
+                assert!((x - w).abs() < 1e-12, "δ = {damping}: {sol:?}");
+            }
+        }
+        // Uncentred scores: G = [[2], [0]] (Ḡ = 1, v = (2−1)² + (0−1)² = 2), R = [3, 1].
+        // ΨᵀΨ = [[4, 2], [2, 2]], ΨᵀR = [6, 4]; δ = 1 adds 2: [[6, 2], [2, 2]]·[β; c] =
+        // [6, 4] ⇒ β = (12 − 8)/8 = 1/2, c = (24 − 12)/8 = 3/2 (undamped: β = 1, c = 1).
+        let mut normal = [0.0; 4];
+        let mut sol = [0.0; 2];
+        enac_solve(&[3.0, 1.0], &[2.0, 0.0], 1e-3, 1.0, &mut normal, &mut sol);
+        assert!(
+            (sol[0] - 0.5).abs() < 1e-12 && (sol[1] - 1.5).abs() < 1e-12,
+            "{sol:?}"
+        );
+    }
+
+    #[test]
+    fn centred_square_sums_by_hand() {
+        // x = [2, 0]: Σx² = 4, Σx = 2, x̄ = 1 ⇒ Σ(x − x̄)² = 2
+        assert_eq!(centred_square_sum(4.0, 2.0, 2), 2.0);
+        // x = [3, 3, 3]: 27 − 81/3 = 0
+        assert_eq!(centred_square_sum(27.0, 9.0, 3), 0.0);
+        assert_eq!(centred_square_sum(0.0, 0.0, 0), 0.0);
+    }
+
+    #[test]
+    fn steps_are_capped_by_hand() {
+        // ‖β‖ = 2: α = 0.1 gives a step of length 0.2 ≤ 0.5, factor 0.1
+        assert_eq!(step_factor(0.1, 2.0, 0.5, false), 0.1);
+        // α = 1: length 2 > 0.5, shortened to 0.5: factor 0.5/2
+        assert_eq!(step_factor(1.0, 2.0, 0.5, false), 0.25);
+        // normalised: length α = 0.3 ≤ 0.5, factor 0.3/2; α = 1 is capped to 0.5/2
+        assert_eq!(step_factor(0.3, 2.0, 0.5, true), 0.15);
+        assert_eq!(step_factor(1.0, 2.0, 0.5, true), 0.25);
+        // no limit, and no gradient
+        assert_eq!(step_factor(1.0, 2.0, f64::INFINITY, false), 1.0);
+        assert_eq!(step_factor(1.0, 0.0, 0.5, false), 0.0);
+    }
+
+    #[test]
+    fn bad_damping_and_max_step_name_the_field() {
+        let e = EnacConfig::default;
+        for (cfg, field) in [
+            (
+                EnacConfig {
+                    damping: -1.0,
+                    ..e()
+                },
+                "damping",
+            ),
+            (
+                EnacConfig {
+                    damping: f64::NAN,
+                    ..e()
+                },
+                "damping",
+            ),
+            (
+                EnacConfig {
+                    max_step: 0.0,
+                    ..e()
+                },
+                "max_step",
+            ),
+            (
+                EnacConfig {
+                    max_step: f64::NAN,
+                    ..e()
+                },
+                "max_step",
+            ),
+        ] {
+            let err = cfg.validate().unwrap_err().to_string();
+            assert!(err.contains(field), "{err}");
+        }
+        let no_limit = EnacConfig {
+            max_step: f64::INFINITY,
+            damping: 0.0,
+            ..e()
+        };
+        assert!(no_limit.validate().is_ok());
     }
 }

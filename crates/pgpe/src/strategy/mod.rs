@@ -50,7 +50,7 @@ pub use pgpe::{
 };
 pub use reinforce::{Reinforce, ReinforceConfig};
 pub use snes::{Snes, SnesConfig};
-pub use spsa::{Gradient, Sampling, Spsa, SpsaConfig};
+pub use spsa::{Gradient, Sampling, Schedule, Spsa, SpsaConfig};
 
 /// The most candidates one generation of any strategy may ask for (PGPE's `samples`, ES's
 /// `lambda` and `mu`, REINFORCE's and eNAC's `batch_size`): 2²⁴.

@@ -15,10 +15,16 @@
 //! perturbations is only its sign; we implement Spall's form (spec §2.1.2). Spall's
 //! recommended exponents α = 0.602, γ = 0.101 are the defaults.
 //!
+//! `schedule = fixed` keeps the perturbation size at c_k = c for every k (the default,
+//! `decaying`, is the schedule above).
+//!
 //! Section 4.1 makes three changes, each a field of [`SpsaConfig`]:
 //!
 //! 1. `sampling = gaussian`: Δᵢ ~ N(0, c_k²) (the paper's N(0, ε(t)), read as a standard
-//!    deviation);
+//!    deviation); the paper words its LikeGrad as "Gaussian sampling … with fixed
+//!    variance, just as the range of uniform sampling is fixed in SPSA", which
+//!    `schedule = fixed` reads literally (σ = c throughout), the default reading keeping
+//!    SPSA's decaying c_k;
 //! 2. `gradient = likelihood`: the likelihood-gradient μ update of PGPE, Eq. 13 with the
 //!    Eq. 15 normalisation, Δθ = α_μ·Δ·(y⁺ − y⁻)/(2m − y⁺ − y⁻) with m the best return so
 //!    far and a constant α_μ = `learning_rate` ("SPSA LikeGrad": the exploration width
@@ -82,6 +88,25 @@ pub enum Gradient {
     Likelihood,
 }
 
+/// How the perturbation size c_k changes with the iteration k.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    /// c_k = c/(k+1)^γ (Spall; default).
+    #[default]
+    Decaying,
+    /// c_k = c for every k (§4.1's "fixed variance").
+    Fixed,
+}
+
+impl Schedule {
+    /// Whether this is the default schedule (left out of written settings, so that the
+    /// files of experiments that do not set it keep their bytes).
+    fn is_decaying(&self) -> bool {
+        *self == Schedule::Decaying
+    }
+}
+
 /// Settings of [`Spsa`]. `Default` is "SPSA Original" (Bernoulli, Eq. 16).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -108,6 +133,10 @@ pub struct SpsaConfig {
     pub c: f64,
     /// γ, decay exponent of the perturbation size c_k (default: 0.101).
     pub gamma: f64,
+    /// Whether c_k follows c/(k+1)^γ or stays at c (default: decaying; `fixed` is not
+    /// accepted with `adapt_sigma`, whose σ is learned).
+    #[serde(skip_serializing_if = "Schedule::is_decaying")]
+    pub schedule: Schedule,
     /// α_μ of the likelihood gradient (default: 0.2, PGPE's).
     pub learning_rate: f64,
     /// α_σ of the σ update with `adapt_sigma` (default: 0.1, PGPE's).
@@ -133,6 +162,7 @@ impl Default for SpsaConfig {
             alpha: 0.602,
             c: 1.0,
             gamma: 0.101,
+            schedule: Schedule::Decaying,
             learning_rate: 0.2,
             sigma_learning_rate: 0.1,
             normalization: Normalization::Adaptive,
@@ -151,6 +181,14 @@ impl SpsaConfig {
             gradient: Gradient::Likelihood,
             c: 2.0,
             ..SpsaConfig::default()
+        }
+    }
+
+    /// "SPSA LikeGrad" with the fixed variance of §4.1's wording: σ = c throughout.
+    pub fn like_grad_fixed() -> Self {
+        SpsaConfig {
+            schedule: Schedule::Fixed,
+            ..SpsaConfig::like_grad()
         }
     }
 
@@ -186,6 +224,12 @@ impl SpsaConfig {
             return Err(Error::invalid(
                 "adapt_sigma",
                 "needs sampling = \"gaussian\" and gradient = \"likelihood\"",
+            ));
+        }
+        if self.adapt_sigma && self.schedule == Schedule::Fixed {
+            return Err(Error::invalid(
+                "schedule",
+                "\"fixed\" has no effect with adapt_sigma = true (σ is learned); leave it \"decaying\"",
             ));
         }
         self.pgpe_config().validate()
@@ -257,9 +301,12 @@ impl Spsa {
         &self.sigma
     }
 
-    /// c_k = c/(k+1)^γ of iteration `k`.
+    /// c_k of iteration `k`: c/(k+1)^γ, or c with `schedule = fixed`.
     pub fn perturbation_size(&self, k: u64) -> f64 {
-        self.config.c / ((k + 1) as f64).powf(self.config.gamma)
+        match self.config.schedule {
+            Schedule::Decaying => self.config.c / ((k + 1) as f64).powf(self.config.gamma),
+            Schedule::Fixed => self.config.c,
+        }
     }
 
     /// a_k = a/(k+1+A)^α of iteration `k`.
@@ -463,6 +510,44 @@ mod tests {
     }
 
     #[test]
+    fn like_grad_fixed_keeps_sigma_at_c_by_hand() {
+        // The same returns as above; σ = c = 2 at every iteration (the decaying schedule
+        // would give 2/2^0.101 ≈ 1.866 and 2/3^0.101 ≈ 1.790), the μ rule unchanged.
+        let mut s = spsa(SpsaConfig::like_grad_fixed());
+        let (mut rng, mut pop) = (rng_from_seed(3), Population::new());
+        ask_delta(&mut s, &mut rng, &mut pop);
+        s.tell(&[-10.0, -30.0]).unwrap();
+        let d = ask_delta(&mut s, &mut rng, &mut pop);
+        assert_eq!(s.sigma(), [2.0, 2.0]);
+        assert_eq!(s.perturbation_size(1), 2.0);
+        s.tell(&[-5.0, -25.0]).unwrap();
+        close(s.center(), &[1.0 + 0.2 * d[0], -1.0 + 0.2 * d[1]]);
+        ask_delta(&mut s, &mut rng, &mut pop);
+        assert_eq!(s.sigma(), [2.0, 2.0]);
+        assert_eq!(s.stats().mean_sigma, Some(2.0));
+        // Bernoulli ±c as well: c_k = c after any number of iterations
+        let fixed = SpsaConfig {
+            schedule: Schedule::Fixed,
+            c: 0.8,
+            ..SpsaConfig::default()
+        };
+        assert_eq!(spsa(fixed).perturbation_size(1000), 0.8);
+    }
+
+    #[test]
+    fn the_default_schedule_is_not_written() {
+        // settings files of experiments without `schedule` keep their bytes
+        let text = serde_json::to_string(&SpsaConfig::like_grad()).unwrap();
+        assert!(!text.contains("schedule"), "{text}");
+        let fixed = serde_json::to_string(&SpsaConfig::like_grad_fixed()).unwrap();
+        assert!(fixed.contains(r#""schedule":"fixed""#), "{fixed}");
+        let back: SpsaConfig = serde_json::from_str(&fixed).unwrap();
+        assert_eq!(back, SpsaConfig::like_grad_fixed());
+        let back: SpsaConfig = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, SpsaConfig::like_grad());
+    }
+
+    #[test]
     fn loc_exp_learns_sigma_by_hand() {
         let mut s = spsa(SpsaConfig::loc_exp());
         let (mut rng, mut pop) = (rng_from_seed(4), Population::new());
@@ -533,6 +618,13 @@ mod tests {
             ),
             (
                 SpsaConfig {
+                    schedule: Schedule::Fixed,
+                    ..SpsaConfig::loc_exp()
+                },
+                "schedule",
+            ),
+            (
+                SpsaConfig {
                     baseline_decay: 2.0,
                     ..d()
                 },
@@ -546,6 +638,7 @@ mod tests {
             assert!(!msg.contains('\n'), "{msg}");
         }
         SpsaConfig::like_grad().validate().unwrap();
+        SpsaConfig::like_grad_fixed().validate().unwrap();
         SpsaConfig::loc_exp().validate().unwrap();
     }
 }
