@@ -371,9 +371,12 @@ fn a_distributed_train_saves_the_local_controller() {
     assert!(read("local.json") == read("dist.json"));
 }
 
-/// Every reply arrives twice, the second time with garbage (NaN returns), and once more
-/// as a reply to the generation before: the coordinator takes the first and ignores
-/// the rest, so the bytes are those of the local run.
+/// Every reply arrives twice (as after a worker's publish that is retried, or a task
+/// played again after a redelivery), and once more as a reply to the generation before,
+/// with garbage (NaN returns): the coordinator fills each task once and ignores the
+/// stale copies, so the bytes are those of the local run. (A copy is not always stored
+/// after the reply it copies: JetStream may store a message published on seeing another
+/// before that other, so the duplicates carry the reply's own values, as real ones do.)
 #[test]
 fn duplicate_and_late_replies_are_ignored() {
     use futures_util::StreamExt;
@@ -402,16 +405,17 @@ fn duplicate_and_late_replies_are_ignored() {
             let Ok((reply, values)) = decode::<Reply>(&m.payload) else {
                 continue;
             };
-            if values.iter().all(|v| v.is_nan()) {
+            if m.headers.is_some() {
                 continue; // one of ours
             }
-            let garbage = vec![f64::NAN; values.len()];
             let mut late = reply.clone();
             late.id.call = late.id.call.saturating_sub(1);
-            for r in [&reply, &late] {
-                let frame = encode(r, &garbage);
+            let garbage = vec![f64::NAN; values.len()];
+            for frame in [m.payload.to_vec(), encode(&late, &garbage)] {
+                let mut mark = async_nats::HeaderMap::new();
+                mark.insert("echo", "1");
                 client
-                    .publish(m.subject.clone(), frame.into())
+                    .publish_with_headers(m.subject.clone(), mark, frame.into())
                     .await
                     .unwrap();
             }

@@ -535,10 +535,7 @@ impl NatsEvaluator {
         let stored = pop.streamed().is_some() || 8 * largest * dim + 4096 > inner.max_payload;
         let key = format!("pop-{}-{}-{}", inner.session, self.id, self.calls);
         if stored {
-            let json = serde_json::to_vec(pop).map_err(|e| Error::Distributed {
-                message: format!("the population does not serialise: {e}"),
-            })?;
-            put_object(&inner, &key, &json).await?;
+            put_object(&inner, &key, &wire::encode_population(pop)).await?;
         }
         self.replies().await?;
         let subject = wire::task_subject(&inner.job);

@@ -21,7 +21,7 @@
 //! counter-based noise, as the coordinator's own evaluator would; or rows too large for
 //! one message).
 
-use pgpe::population::ActionNoise;
+use pgpe::population::{ActionNoise, Population};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
@@ -169,6 +169,48 @@ pub fn decode<H: DeserializeOwned>(frame: &[u8]) -> Result<(H, Vec<f64>), String
     Ok((header, values))
 }
 
+/// A stored population's header: a matrix (its rows follow as values), or a streamed
+/// population whole (μ, σ and the noise key: a few numbers per parameter, whatever the
+/// population size).
+#[derive(Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum Stored<P> {
+    Matrix { len: usize, dim: usize },
+    Streamed { population: P },
+}
+
+/// The object a population is stored as: a frame whose header says matrix (len, dim; the
+/// rows follow as f64) or streamed (μ, σ and the noise key in the header).
+pub fn encode_population(pop: &Population) -> Vec<u8> {
+    match pop.streamed() {
+        Some(_) => encode(&Stored::Streamed { population: pop }, &[]),
+        None => encode(
+            &Stored::<&Population>::Matrix {
+                len: pop.len(),
+                dim: pop.dim(),
+            },
+            pop.as_slice(),
+        ),
+    }
+}
+
+/// Reads a stored population back.
+pub fn decode_population(bytes: &[u8]) -> Result<Population, String> {
+    let (header, values): (Stored<Population>, Vec<f64>) = decode(bytes)?;
+    match header {
+        Stored::Streamed { population } => Ok(population),
+        Stored::Matrix { len, dim } => {
+            if values.len() != len * dim || dim == 0 {
+                return Err(format!("{} values for {len} rows of {dim}", values.len()));
+            }
+            let mut pop = Population::new();
+            pop.resize(len, dim);
+            pop.as_mut_slice().copy_from_slice(&values);
+            Ok(pop)
+        }
+    }
+}
+
 /// Checks that a reply's values fit it: `count` returns and `count × score_dim` scores.
 pub fn check_reply(reply: &Reply, values: &[f64]) -> Result<(), String> {
     let want = reply.count * (1 + reply.score_dim);
@@ -240,6 +282,19 @@ mod tests {
         };
         assert!(check_reply(&reply, &[0.0; 8]).is_ok());
         assert!(check_reply(&reply, &[0.0; 7]).is_err());
+    }
+
+    #[test]
+    fn a_stored_matrix_reads_back_bit_for_bit() {
+        let mut pop = Population::new();
+        pop.resize(3, 2);
+        pop.as_mut_slice()
+            .copy_from_slice(&[0.1, -0.0, f64::MAX, 1e-300, 2.5, -7.0]);
+        let bytes = encode_population(&pop);
+        // eight bytes a value and a short header
+        assert!(bytes.len() < 6 * 8 + 64, "{}", bytes.len());
+        assert_eq!(decode_population(&bytes).unwrap(), pop);
+        assert!(decode_population(&bytes[..bytes.len() - 8]).is_err());
     }
 
     #[test]

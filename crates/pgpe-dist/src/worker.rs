@@ -333,8 +333,7 @@ where
                 Some(p) => p,
                 None => {
                     let bytes = read_object(&objects, key).await?;
-                    let p: Population =
-                        serde_json::from_slice(&bytes).map_err(|e| format!("{key}: {e}"))?;
+                    let p = wire::decode_population(&bytes).map_err(|e| format!("{key}: {e}"))?;
                     let p = Arc::new(p);
                     shared.populations.put(key, p.clone());
                     p

@@ -72,6 +72,8 @@ fn enac_balances_in_every_run() {
             ],
             log: None,
             checkpoint_every: None,
+            eval_every: None,
+            eval_episodes: None,
         };
         let result = run_experiment(&cfg, &()).unwrap();
         let finals = |arm: usize| -> Vec<f64> {
