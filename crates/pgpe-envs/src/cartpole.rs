@@ -11,7 +11,11 @@
 //! State s = (θ, θ̇, x, ẋ), in PyBrain's order: pole angle from upright (rad, positive
 //! when the pole leans towards +x), its rate (rad/s), cart position (m), cart velocity
 //! (m/s). The observation is the raw state, unscaled, as in the paper-era PyBrain code
-//! (2008-04 to 2010-04). The single action a is clipped to [−1, 1] and scaled to the
+//! (2008-04 to 2010-04); `observation = "pybrain"` scales it as PyBrain's `BalanceTask`
+//! has since 2010-04, 2(s − lo)/(hi − lo) − 1 with limits (±3, ±π, ±π, ±π), i.e.
+//! ≈ (θ/3, θ̇/π, x/π, ẋ/π), unclipped (PyBrain discards its clipped copy). With
+//! `force_max = 50` (PyBrain's range since 2009-11) and the corrected dynamics this is the
+//! authors' cart-pole as their code runs today. The single action a is clipped to [−1, 1] and scaled to the
 //! force F = `force_max`·a, i.e. F = clip(`force_max`·a, ±`force_max`) N, held constant
 //! over the control period.
 //!
@@ -133,6 +137,48 @@ pub enum Dynamics {
     Pybrain2008,
 }
 
+/// What the controller sees of the state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Observation {
+    /// The raw state (θ, θ̇, x, ẋ), as PyBrain's task of 2008-04 to 2010-04 (the paper's).
+    #[default]
+    Raw,
+    /// PyBrain's sensor scaling since 2010-04: 2(s − lo)/(hi − lo) − 1 with limits
+    /// [`PYBRAIN_SENSOR_LIMITS`], not clipped.
+    Pybrain,
+}
+
+impl Observation {
+    /// Whether this is the default (left out of written settings, so that the files of
+    /// experiments that do not set it keep their bytes and older folders resume).
+    fn is_raw(&self) -> bool {
+        *self == Observation::Raw
+    }
+}
+
+/// The sensor limits (lo, hi) of PyBrain's `BalanceTask` since 2010-04, for θ, θ̇, x, ẋ.
+pub const PYBRAIN_SENSOR_LIMITS: [(f64, f64); 4] = [
+    (-3.0, 3.0),
+    (-std::f64::consts::PI, std::f64::consts::PI),
+    (-std::f64::consts::PI, std::f64::consts::PI),
+    (-std::f64::consts::PI, std::f64::consts::PI),
+];
+
+/// Writes what the controller sees of `state` into `obs` (PyBrain's order of operations
+/// for the scaling).
+#[inline]
+fn observe(observation: Observation, state: &[f64; 4], obs: &mut [f64]) {
+    match observation {
+        Observation::Raw => obs.copy_from_slice(state),
+        Observation::Pybrain => {
+            for ((o, &s), &(lo, hi)) in obs.iter_mut().zip(state).zip(&PYBRAIN_SENSOR_LIMITS) {
+                *o = 2.0 * (s - lo) / (hi - lo) - 1.0;
+            }
+        }
+    }
+}
+
 /// Configuration of the extended pole-balancing task; `Default` is the paper-era PyBrain
 /// setting (±10 N, 200 steps, random start) with the corrected plant.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -152,6 +198,10 @@ pub struct CartPoleConfig {
     /// RK4 steps per 20 ms control period; 1 is PyBrain's single step of 0.02 s, more
     /// integrate more finely (default: 1).
     pub substeps: u32,
+    /// The raw state, or PyBrain's scaled sensors of 2010-04 on (default: `raw`, not
+    /// written).
+    #[serde(skip_serializing_if = "Observation::is_raw")]
+    pub observation: Observation,
 }
 
 impl Default for CartPoleConfig {
@@ -162,6 +212,7 @@ impl Default for CartPoleConfig {
             dynamics: Dynamics::Correct,
             random_start: true,
             substeps: 1,
+            observation: Observation::Raw,
         }
     }
 }
@@ -293,7 +344,7 @@ impl CartPole {
 }
 
 impl Env for CartPole {
-    /// The unbounded box of dimension 4: observations are the raw state (θ, θ̇, x, ẋ).
+    /// The unbounded box of dimension 4: the raw state (θ, θ̇, x, ẋ) or its PyBrain scaling.
     fn observation_space(&self) -> &BoxSpace {
         &self.observation_space
     }
@@ -315,7 +366,7 @@ impl Env for CartPole {
             FIXED_START
         };
         self.t = 0;
-        obs.copy_from_slice(&self.state);
+        observe(self.config.observation, &self.state, obs);
     }
 
     fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
@@ -325,7 +376,7 @@ impl Env for CartPole {
         for _ in 0..self.config.substeps {
             self.state = rk4(self.config.dynamics, self.state, force, self.h);
         }
-        obs.copy_from_slice(&self.state);
+        observe(self.config.observation, &self.state, obs);
         let (reward, terminated) =
             reward(self.state[0], self.state[2], self.t, self.config.max_steps);
         Transition {
@@ -355,6 +406,40 @@ mod tests {
             + POLE_MASS * HALF_LENGTH * x_dot * theta_dot * theta.cos()
             + 0.5 * (4.0 / 3.0) * POLE_MASS * HALF_LENGTH * HALF_LENGTH * theta_dot * theta_dot
             + POLE_MASS * GRAVITY * HALF_LENGTH * theta.cos()
+    }
+
+    #[test]
+    fn pybrain_observations_are_scaled_by_hand() {
+        // (θ, θ̇, x, ẋ) = (0.3, π/2, −π, 0): 2(0.3 + 3)/6 − 1 = 0.1, 2(π/2 + π)/2π − 1 = 0.5,
+        // 2(−π + π)/2π − 1 = −1, 2π/2π − 1 = 0; not clipped beyond ±1 (θ̇ = 2π gives 2)
+        let pi = std::f64::consts::PI;
+        let mut obs = [0.0; 4];
+        observe(Observation::Pybrain, &[0.3, pi / 2.0, -pi, 0.0], &mut obs);
+        for (o, want) in obs.iter().zip([0.1, 0.5, -1.0, 0.0]) {
+            assert!((o - want).abs() < 1e-15, "{obs:?}");
+        }
+        observe(Observation::Pybrain, &[0.0, 2.0 * pi, 0.0, 0.0], &mut obs);
+        assert!((obs[1] - 2.0).abs() < 1e-15, "{obs:?}");
+        // the default is not written (older settings files keep their bytes)
+        let raw = serde_json::to_string(&CartPoleConfig::default()).unwrap();
+        assert!(!raw.contains("observation"), "{raw}");
+        // the environment's reset and step write the scaled state; the dynamics are unchanged
+        let cfg = |observation| CartPoleConfig {
+            observation,
+            ..CartPoleConfig::default()
+        };
+        let (mut raw, mut scaled) = (env(cfg(Observation::Raw)), env(cfg(Observation::Pybrain)));
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        raw.reset(Some(5), &mut a);
+        scaled.reset(Some(5), &mut b);
+        for _ in 0..3 {
+            let mut want = [0.0; 4];
+            observe(Observation::Pybrain, &raw.state(), &mut want);
+            assert_eq!(b, want);
+            assert_eq!(raw.state(), scaled.state());
+            raw.step(&[0.4], &mut a);
+            scaled.step(&[0.4], &mut b);
+        }
     }
 
     #[test]

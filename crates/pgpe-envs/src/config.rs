@@ -82,6 +82,7 @@ impl EnvConfig {
             EnvConfig::Flexcube(_) => PolicySpec::Jordan {
                 hidden: 10,
                 output: Activation::Tanh,
+                feedback: true,
             },
             EnvConfig::Ship(_) => PolicySpec::Linear {
                 bias: true,
@@ -91,11 +92,13 @@ impl EnvConfig {
             EnvConfig::Biped(_) => PolicySpec::Jordan {
                 hidden: 20,
                 output: Activation::Tanh,
+                feedback: true,
             },
             #[cfg(feature = "rigid")]
             EnvConfig::Grasp(_) => PolicySpec::Jordan {
                 hidden: 10,
                 output: Activation::Tanh,
+                feedback: true,
             },
         }
     }

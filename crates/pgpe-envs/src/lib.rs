@@ -65,7 +65,7 @@ pub mod rigid;
 pub mod ship;
 pub mod testing;
 
-pub use cartpole::{CartPole, CartPoleConfig, Dynamics};
+pub use cartpole::{CartPole, CartPoleConfig, Dynamics, Observation};
 pub use config::{EnvConfig, all_defaults};
 pub use flexcube::{FlexCube, FlexCubeConfig, Variant};
 pub use rastrigin::{Rastrigin, RastriginConfig};

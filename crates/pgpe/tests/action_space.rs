@@ -59,6 +59,7 @@ fn rayon_and_sequential_agree_with_action_noise() {
     let spec = PolicySpec::Jordan {
         hidden: 3,
         output: Activation::Tanh,
+        feedback: true,
     };
     let dim = spec.num_params(2, 2);
     let cfg = StrategyConfig::Reinforce(ReinforceConfig {

@@ -77,10 +77,14 @@ fn linear_gradients_match_finite_differences() {
 
 #[test]
 fn jordan_gradients_match_finite_differences_with_fixed_context() {
-    for output in [Activation::Tanh, Activation::Linear] {
+    for (output, feedback) in [
+        (Activation::Tanh, true),
+        (Activation::Linear, true),
+        (Activation::Tanh, false),
+    ] {
         for seed in 0..5u64 {
             let (o, a, h) = (3, 2, 4);
-            let mut net = Jordan::new(o, a, h, output);
+            let mut net = Jordan::new(o, a, h, output, feedback);
             let theta = random(seed, net.num_params(), 0.5);
             // first step of an episode: the context is 0
             let err0 = check(
@@ -91,7 +95,7 @@ fn jordan_gradients_match_finite_differences_with_fixed_context() {
             );
             assert!(
                 err0 < 1e-6,
-                "{output:?}, seed {seed}, step 0: rel. error {err0}"
+                "{output:?} feedback {feedback}, seed {seed}, step 0: rel. error {err0}"
             );
             // a later step: a non-zero context, held constant
             let mut y = vec![0.0; a];
@@ -105,7 +109,7 @@ fn jordan_gradients_match_finite_differences_with_fixed_context() {
             );
             assert!(
                 err1 < 1e-6,
-                "{output:?}, seed {seed}, step 1: rel. error {err1}"
+                "{output:?} feedback {feedback}, seed {seed}, step 1: rel. error {err1}"
             );
         }
     }

@@ -21,6 +21,7 @@ pub fn run() -> Result<()> {
     let jordan = PolicySpec::Jordan {
         hidden: 10,
         output: Activation::Tanh,
+        feedback: true,
     };
     for spec in [PolicySpec::default(), jordan] {
         let mut t = table(&spec)?;

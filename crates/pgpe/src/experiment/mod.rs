@@ -873,6 +873,7 @@ mod tests {
         cfg.policy = PolicySpec::Jordan {
             hidden: usize::MAX / 2,
             output: crate::policy::Activation::Tanh,
+            feedback: true,
         };
         let err = cfg.validate().unwrap_err().to_string();
         assert!(err.contains("policy.hidden"), "{err}");

@@ -13,6 +13,14 @@
 //! θ = [W₁ (row-major), b₁, W₂ (row-major), b₂], P = H(O+A) + H + AH + A.
 //! The context is the policy's episode state: [`Policy::reset`] zeroes it.
 //!
+//! Without feedback (`feedback = false`) the input is the observation alone, x_t = obs_t
+//! (W₁: H × O, P = HO + H + AH + A): a plain one-hidden-layer network. It is the other
+//! reading of the paper's sizes: FlexCube's "32 inputs" count its 12 fed-back outputs
+//! (20 sensors + 12), but the biped's "41 inputs" and the grasping arm's "35 inputs"
+//! equal their observation vectors (41 and 35 values), so read the same way the biped
+//! and arm networks get no fed-back outputs (41-20-11 and 35-10-8 in all), where the
+//! default reading feeds them back (52 and 43 inputs).
+//!
 //! [`Policy::backprop`] is truncated at one step: the fed-back context y_{t−1} is a
 //! constant input, so with g = d_y ⊙ act′ and d_h = W₂ᵀg ⊙ (1 − h²):
 //!
@@ -34,6 +42,8 @@ use super::{Activation, Policy};
 pub struct Jordan {
     obs_dim: usize,
     act_dim: usize,
+    /// Fed-back outputs in the input: `act_dim`, or 0 without feedback.
+    ctx_dim: usize,
     hidden: usize,
     output: Activation,
     /// `x_t = [obs, previous output]` of the last step (kept for backprop).
@@ -44,16 +54,24 @@ pub struct Jordan {
 }
 
 impl Jordan {
-    /// A network with `obs_dim` sensor inputs, `act_dim` outputs (also fed back) and
-    /// `hidden` tanh units.
-    pub fn new(obs_dim: usize, act_dim: usize, hidden: usize, output: Activation) -> Self {
+    /// A network with `obs_dim` sensor inputs, `act_dim` outputs (fed back as inputs when
+    /// `feedback`) and `hidden` tanh units.
+    pub fn new(
+        obs_dim: usize,
+        act_dim: usize,
+        hidden: usize,
+        output: Activation,
+        feedback: bool,
+    ) -> Self {
+        let ctx_dim = if feedback { act_dim } else { 0 };
         Jordan {
             obs_dim,
             act_dim,
+            ctx_dim,
             hidden,
             output,
-            input: vec![0.0; obs_dim + act_dim],
-            context: vec![0.0; act_dim],
+            input: vec![0.0; obs_dim + ctx_dim],
+            context: vec![0.0; ctx_dim],
             h: vec![0.0; hidden],
         }
     }
@@ -61,7 +79,7 @@ impl Jordan {
 
 impl Policy for Jordan {
     fn num_params(&self) -> usize {
-        let n_in = self.obs_dim + self.act_dim;
+        let n_in = self.obs_dim + self.ctx_dim;
         self.hidden * n_in + self.hidden + self.act_dim * self.hidden + self.act_dim
     }
 
@@ -71,7 +89,7 @@ impl Policy for Jordan {
 
     fn act(&mut self, params: &[f64], obs: &[f64], action: &mut [f64]) {
         debug_assert_eq!(params.len(), self.num_params());
-        let n_in = self.obs_dim + self.act_dim;
+        let n_in = self.obs_dim + self.ctx_dim;
         self.input[..self.obs_dim].copy_from_slice(obs);
         self.input[self.obs_dim..].copy_from_slice(&self.context);
         let (w1, rest) = params.split_at(self.hidden * n_in);
@@ -87,7 +105,9 @@ impl Policy for Jordan {
             let s: f64 = row.iter().zip(&self.h).map(|(w, x)| w * x).sum();
             *a = self.output.apply(s + b2[j]);
         }
-        self.context.copy_from_slice(action);
+        if self.ctx_dim > 0 {
+            self.context.copy_from_slice(action);
+        }
     }
 
     /// One-step truncated back-propagation (module doc); `obs` is already in the stored
@@ -101,7 +121,7 @@ impl Policy for Jordan {
         d_params: &mut [f64],
     ) {
         debug_assert_eq!(d_params.len(), self.num_params());
-        let (n_in, hid) = (self.obs_dim + self.act_dim, self.hidden);
+        let (n_in, hid) = (self.obs_dim + self.ctx_dim, self.hidden);
         let w2 = &params[hid * n_in + hid..hid * n_in + hid + self.act_dim * hid];
         let (dw1, rest) = d_params.split_at_mut(hid * n_in);
         let (db1, rest) = rest.split_at_mut(hid);
@@ -133,7 +153,7 @@ mod tests {
     #[test]
     fn hand_computed_two_steps_with_context() {
         // O = 1, A = 1, H = 1: θ = [w_obs, w_ctx, b1, w2, b2].
-        let mut net = Jordan::new(1, 1, 1, Activation::Linear);
+        let mut net = Jordan::new(1, 1, 1, Activation::Linear, true);
         let theta = [0.5, 2.0, 0.1, 3.0, -0.2];
         let mut y = [0.0];
         net.act(&theta, &[1.0], &mut y);
@@ -146,5 +166,28 @@ mod tests {
         net.reset();
         net.act(&theta, &[1.0], &mut y);
         assert_eq!(y[0], y0);
+    }
+
+    #[test]
+    fn hand_computed_without_feedback() {
+        // O = 1, A = 1, H = 1 without feedback: θ = [w_obs, b1, w2, b2]; the output does
+        // not come back, so the same observation gives the same output at every step
+        let mut net = Jordan::new(1, 1, 1, Activation::Linear, false);
+        assert_eq!(net.num_params(), 4);
+        let theta = [0.5, 0.1, 3.0, -0.2];
+        let y0 = 3.0 * (0.5f64 + 0.1).tanh() - 0.2;
+        let mut y = [0.0];
+        for _ in 0..3 {
+            net.act(&theta, &[1.0], &mut y);
+            assert_eq!(y[0], y0);
+        }
+        // its gradient: dy/dw_obs = w2 (1 − h²) obs, dy/db1 = w2 (1 − h²), dy/dw2 = h, dy/db2 = 1
+        let h = (0.6f64).tanh();
+        let mut d = [0.0; 4];
+        net.backprop(&theta, &[1.0], &y, &[1.0], &mut d);
+        let want = [3.0 * (1.0 - h * h), 3.0 * (1.0 - h * h), h, 1.0];
+        for (g, w) in d.iter().zip(want) {
+            assert!((g - w).abs() < 1e-15, "{d:?}");
+        }
     }
 }

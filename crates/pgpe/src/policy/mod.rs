@@ -9,7 +9,7 @@
 //! |---|---|---|
 //! | [`PolicySpec::Linear`] `bias = false` | A·O | cart-pole 4→1: P = 4 (paper §3.1) |
 //! | [`PolicySpec::Linear`] `bias = true` | A·O + A | ship 3→2: P = 8 |
-//! | [`PolicySpec::Jordan`] `hidden = H` | H·(O+A) + H + A·H + A | FlexCube, biped, grasping |
+//! | [`PolicySpec::Jordan`] `hidden = H` | H·(O+A) + H + A·H + A (`feedback = false`: H·O + H + A·H + A) | FlexCube, biped, grasping |
 //!
 //! O = observation dimension, A = action dimension.
 
@@ -101,7 +101,21 @@ pub enum PolicySpec {
         /// Output nonlinearity (default: tanh).
         #[serde(default = "default_tanh")]
         output: Activation,
+        /// Feed the previous output back as input (default: true; false: a plain
+        /// one-hidden-layer network, the other reading of the paper's 41-20-11 and 35-10-8).
+        #[serde(default = "default_feedback", skip_serializing_if = "is_true")]
+        feedback: bool,
     },
+}
+
+fn default_feedback() -> bool {
+    true
+}
+
+/// The default `feedback` is not written, so that the settings files of experiments that
+/// do not set it keep their bytes and older folders resume.
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 fn default_hidden() -> usize {
@@ -129,9 +143,11 @@ impl PolicySpec {
             PolicySpec::Linear { bias, output } => {
                 Box::new(Linear::new(obs_dim, act_dim, bias, output))
             }
-            PolicySpec::Jordan { hidden, output } => {
-                Box::new(Jordan::new(obs_dim, act_dim, hidden, output))
-            }
+            PolicySpec::Jordan {
+                hidden,
+                output,
+                feedback,
+            } => Box::new(Jordan::new(obs_dim, act_dim, hidden, output, feedback)),
         }
     }
 
@@ -177,9 +193,11 @@ impl PolicySpec {
                     .checked_mul(obs_dim)?
                     .checked_add(if bias { act_dim } else { 0 })
             }
-            PolicySpec::Jordan { hidden, .. } => {
-                // H·(O+A) + H + A·H + A
-                let inputs = obs_dim.checked_add(act_dim)?;
+            PolicySpec::Jordan {
+                hidden, feedback, ..
+            } => {
+                // H·(O+A) + H + A·H + A, or H·O + H + A·H + A without feedback
+                let inputs = obs_dim.checked_add(if feedback { act_dim } else { 0 })?;
                 hidden
                     .checked_mul(inputs)?
                     .checked_add(hidden)?
@@ -266,10 +284,27 @@ mod tests {
         let jordan = |h| PolicySpec::Jordan {
             hidden: h,
             output: Activation::Tanh,
+            feedback: true,
         };
         // FlexCube: 20 sensor inputs + 12 fed-back outputs = 32 inputs, 10 hidden, 12 outputs.
         assert_eq!(jordan(10).num_params(20, 12), 462);
+        // the biped without feedback: 41 inputs, 20 hidden, 11 outputs:
+        // 20·41 + 20 + 11·20 + 11 = 1071 (with feedback, 52 inputs: 1291)
+        let ff = |h| PolicySpec::Jordan {
+            hidden: h,
+            output: Activation::Tanh,
+            feedback: false,
+        };
+        assert_eq!(ff(20).num_params(41, 11), 1071);
+        assert_eq!(jordan(20).num_params(41, 11), 1291);
+        // only the non-default feedback is written
+        let text = serde_json::to_string(&jordan(10)).unwrap();
+        assert!(!text.contains("feedback"), "{text}");
+        let text = serde_json::to_string(&ff(10)).unwrap();
+        assert!(text.contains(r#""feedback":false"#), "{text}");
+        assert_eq!(serde_json::from_str::<PolicySpec>(&text).unwrap(), ff(10));
         for (spec, o, a) in [
+            (ff(20), 41, 11),
             (lin, 4, 1),
             (ship, 3, 2),
             (jordan(10), 20, 12),
@@ -284,6 +319,7 @@ mod tests {
         let err = PolicySpec::Jordan {
             hidden: 0,
             output: Activation::Tanh,
+            feedback: true,
         }
         .validate()
         .unwrap_err();
@@ -295,6 +331,7 @@ mod tests {
         let jordan = |h| PolicySpec::Jordan {
             hidden: h,
             output: Activation::Tanh,
+            feedback: true,
         };
         assert_eq!(jordan(10).checked_num_params(20, 12), Some(462));
         assert_eq!(jordan(usize::MAX / 4).checked_num_params(20, 12), None);

@@ -99,6 +99,14 @@ pub enum Schedule {
     Fixed,
 }
 
+impl Schedule {
+    /// Whether this is the default schedule (left out of written settings, so that the
+    /// files of experiments that do not set it keep their bytes and older folders resume).
+    fn is_decaying(&self) -> bool {
+        *self == Schedule::Decaying
+    }
+}
+
 /// Settings of [`Spsa`]. `Default` is "SPSA Original" (Bernoulli, Eq. 16).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -127,6 +135,7 @@ pub struct SpsaConfig {
     pub gamma: f64,
     /// Whether c_k follows c/(k+1)^γ or stays at c (default: decaying; `fixed` is not
     /// accepted with `adapt_sigma`, whose σ is learned).
+    #[serde(skip_serializing_if = "Schedule::is_decaying")]
     pub schedule: Schedule,
     /// α_μ of the likelihood gradient (default: 0.2, PGPE's).
     pub learning_rate: f64,
@@ -526,14 +535,16 @@ mod tests {
     }
 
     #[test]
-    fn the_schedule_round_trips() {
-        for cfg in [SpsaConfig::like_grad(), SpsaConfig::like_grad_fixed()] {
-            let text = serde_json::to_string(&cfg).unwrap();
-            let back: SpsaConfig = serde_json::from_str(&text).unwrap();
-            assert_eq!(back, cfg, "{text}");
-        }
+    fn the_default_schedule_is_not_written() {
+        // settings files of experiments without `schedule` keep their bytes
+        let text = serde_json::to_string(&SpsaConfig::like_grad()).unwrap();
+        assert!(!text.contains("schedule"), "{text}");
         let fixed = serde_json::to_string(&SpsaConfig::like_grad_fixed()).unwrap();
         assert!(fixed.contains(r#""schedule":"fixed""#), "{fixed}");
+        let back: SpsaConfig = serde_json::from_str(&fixed).unwrap();
+        assert_eq!(back, SpsaConfig::like_grad_fixed());
+        let back: SpsaConfig = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, SpsaConfig::like_grad());
     }
 
     #[test]
