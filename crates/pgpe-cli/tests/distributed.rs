@@ -195,7 +195,7 @@ fn two_workers_write_the_local_runs_bytes() {
         .unwrap();
     ok(&o);
     assert_same(&out, &want);
-    // both workers took part
+    // both workers reached the server (which of them played what is not visible)
     for name in ["w1", "w2"] {
         let log = std::fs::read_to_string(dir.path().join(format!("{name}.log"))).unwrap();
         assert!(log.contains("connected"), "{name}: {log}");

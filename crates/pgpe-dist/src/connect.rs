@@ -109,6 +109,18 @@ fn shown(text: &str) -> String {
     }
 }
 
+/// The network runtime of a coordinator or a worker: two threads for the connection,
+/// the episodes run elsewhere (the caller's threads, or blocking tasks).
+pub(crate) fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .map_err(|e| Error::Distributed {
+            message: format!("cannot start the network runtime: {e}"),
+        })
+}
+
 /// Connects, or says in one line why not (naming `--nats` and the URL without its
 /// credentials): refused credentials, an unreachable server, a bad file.
 pub async fn connect(opts: &NatsOptions) -> Result<Client> {

@@ -202,13 +202,7 @@ impl Coordinator {
                 format!("{job:?}: letters, digits, - and _ only"),
             ));
         }
-        let runtime = tokio::runtime::Builder::new_multi_thread()
-            .worker_threads(2)
-            .enable_all()
-            .build()
-            .map_err(|e| Error::Distributed {
-                message: format!("cannot start the network runtime: {e}"),
-            })?;
+        let runtime = crate::connect::runtime()?;
         let opts = NatsOptions {
             name: format!("pgpe coordinator {job}"),
             ..nats.clone()
@@ -359,24 +353,13 @@ impl Evaluator for NatsEvaluator {
         returns: &mut [f64],
         scores: &mut [f64],
     ) -> Result<()> {
-        let width = pop.score_dim();
         if seeds.len() != pop.len() || returns.len() != pop.len() {
             return Err(Error::BatchMismatch {
                 expected: pop.len(),
                 got: seeds.len().min(returns.len()),
             });
         }
-        let want = match pop.action_noise() {
-            Some(_) => pop.len() * width,
-            None => 0,
-        };
-        if scores.len() != want {
-            return Err(Error::ScoreMismatch {
-                expected: want,
-                got: scores.len(),
-                row: width,
-            });
-        }
+        pgpe::eval::check_scores(pop, scores.len())?;
         self.calls += 1;
         let inner = self.inner.clone();
         inner

@@ -107,13 +107,7 @@ where
     if opts.threads == 0 {
         return Err(Error::invalid("--threads", "must be at least 1"));
     }
-    let runtime = tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()
-        .map_err(|e| Error::Distributed {
-            message: format!("cannot start the network runtime: {e}"),
-        })?;
+    let runtime = crate::connect::runtime()?;
     runtime.block_on(async {
         let named = NatsOptions {
             name: format!("pgpe worker {}", opts.name),

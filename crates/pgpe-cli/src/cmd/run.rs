@@ -179,22 +179,8 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
         "½ std",
         "auc"
     );
-    for curve in &done.result.curves {
-        let s = curve.summary();
-        outln!(
-            "{:<28} {:>12.2} {:>10.2} {:>12.2}",
-            s.label,
-            s.final_mean,
-            0.5 * s.final_std,
-            s.auc
-        );
-    }
-    if !done.result.evaluated.is_empty() {
-        outln!(
-            "evaluated: the centre on {} held-out starts, no exploration",
-            cfg.train_config().eval.map_or(0, |e| e.episodes)
-        );
-        for curve in &done.result.evaluated {
+    let rows = |curves: &[pgpe::experiment::Curve]| -> Result<()> {
+        for curve in curves {
             let s = curve.summary();
             outln!(
                 "{:<28} {:>12.2} {:>10.2} {:>12.2}",
@@ -204,6 +190,15 @@ fn plain_run(args: &RunArgs, cfg: &Experiment, out: &Path) -> Result<()> {
                 s.auc
             );
         }
+        Ok(())
+    };
+    rows(&done.result.curves)?;
+    if !done.result.evaluated.is_empty() {
+        outln!(
+            "evaluated: the centre on {} held-out starts, no exploration",
+            cfg.train_config().eval.map_or(0, |e| e.episodes)
+        );
+        rows(&done.result.evaluated)?;
     }
     super::print_paired(&done.result.paired(), "the last point", 2)?;
     Ok(())

@@ -71,10 +71,21 @@ fn check_noise(
             ),
         ));
     }
+    check_scores(pop, scores)
+}
+
+/// Checks that `scores` values are one score row per candidate of `pop` (none without
+/// action noise): [`Error::ScoreMismatch`] otherwise. For evaluators of other crates.
+pub fn check_scores(pop: &Population, scores: usize) -> Result<()> {
     let row = pop.score_dim();
-    if scores != pop.len() * row {
+    let expected = if pop.action_noise().is_some() {
+        pop.len() * row
+    } else {
+        0
+    };
+    if scores != expected {
         return Err(Error::ScoreMismatch {
-            expected: pop.len() * row,
+            expected,
             got: scores,
             row,
         });
