@@ -159,7 +159,13 @@ fn killed_at_random_points_a_resumed_run_writes_the_bytes_of_an_uninterrupted_on
         // the first part ran on every core; every other resume on one thread
         let threads = if i % 2 == 0 { "1" } else { "2" };
         ok(&pgpe(&run_args(&file, out, &[start, "--threads", threads])));
-        assert!(outputs(&dir) == want, "kill after {ms} ms: outputs differ");
+        let got = outputs(&dir);
+        let differ: Vec<_> = want
+            .keys()
+            .chain(got.keys())
+            .filter(|k| want.get(*k) != got.get(*k))
+            .collect();
+        assert!(differ.is_empty(), "kill after {ms} ms: {differ:?} differ");
         // a checkpointed run went on from its checkpoint: its first log line after the
         // resume is the checkpoint's generation, not generation 0
         let log = std::fs::read_to_string(dir.join("log.jsonl")).unwrap();

@@ -229,6 +229,7 @@ pub fn check_reply(reply: &Reply, values: &[f64]) -> Result<(), String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use pgpe::population::Unperturbed;
 
     fn id() -> TaskId {
         TaskId {
@@ -249,6 +250,7 @@ mod tests {
             noise: Some(ActionNoise {
                 std: vec![0.5],
                 prob: 0.25,
+                unperturbed: Unperturbed::Hold,
             }),
             candidates: Candidates::Rows { dim: 2 },
         };

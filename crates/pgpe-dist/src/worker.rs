@@ -349,7 +349,7 @@ where
         }
     }
     if let Some(noise) = &task.noise {
-        pop.set_action_noise(&noise.std, noise.prob);
+        pop.set_action_noise(&noise.std, noise.prob, noise.unperturbed);
     }
     let mut slot = match evaluator.take() {
         Some((key, e)) if key == task.setup => (key, e),

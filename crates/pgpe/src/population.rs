@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::fast::StreamedCandidates;
 
 /// Gaussian action noise of one population: a_t = μ(s_t) + n_t, n_t,j ~ N(0, `std[j]`²)
-/// independently per action dimension, applied at each step with probability `prob`.
+/// independently per action dimension, drawn at each step with probability `prob`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ActionNoise {
@@ -21,6 +21,28 @@ pub struct ActionNoise {
     pub std: Vec<f64>,
     /// Probability p ∈ (0, 1] that a step is perturbed.
     pub prob: f64,
+    /// What a step without a new draw plays (only matters when p < 1).
+    #[serde(default, skip_serializing_if = "Unperturbed::is_mean")]
+    pub unperturbed: Unperturbed,
+}
+
+/// The action of a step that draws no new noise (perturbation probability p < 1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Unperturbed {
+    /// a_t = μ(s_t): the controller's own action (the default).
+    #[default]
+    Mean,
+    /// a_t = μ(s_t) + n_k, the noise of the last perturbed step k held (zero before the
+    /// first): exploration keeps its size and becomes correlated in time.
+    Hold,
+}
+
+impl Unperturbed {
+    /// Whether this is the default, [`Unperturbed::Mean`] (then it is not written).
+    pub fn is_mean(&self) -> bool {
+        *self == Unperturbed::Mean
+    }
 }
 
 /// The candidates of one generation: a `len × dim` row-major matrix of parameter vectors,
@@ -86,12 +108,14 @@ impl Population {
     }
 
     /// Plays every candidate with Gaussian action noise of standard deviations `std` (one
-    /// per action dimension), applied at each step with probability `prob`; call after
-    /// [`resize`](Population::resize). Reuses the buffer.
-    pub fn set_action_noise(&mut self, std: &[f64], prob: f64) {
+    /// per action dimension), drawn at each step with probability `prob`, the other steps
+    /// playing as `unperturbed` says; call after [`resize`](Population::resize). Reuses
+    /// the buffer.
+    pub fn set_action_noise(&mut self, std: &[f64], prob: f64, unperturbed: Unperturbed) {
         self.noise.std.clear();
         self.noise.std.extend_from_slice(std);
         self.noise.prob = prob;
+        self.noise.unperturbed = unperturbed;
         self.noisy = true;
     }
 
@@ -249,8 +273,18 @@ mod tests {
         let bits = |p: &Population| p.as_slice().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&back), bits(&p));
 
-        p.set_action_noise(&[0.5, 2.0], 0.25);
-        let back: Population = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        p.set_action_noise(&[0.5, 2.0], 0.25, Unperturbed::Mean);
+        let text = serde_json::to_string(&p).unwrap();
+        assert!(
+            !text.contains("unperturbed"),
+            "the default is not written: {text}"
+        );
+        let back: Population = serde_json::from_str(&text).unwrap();
+        assert_eq!(back.action_noise(), p.action_noise());
+        p.set_action_noise(&[0.5, 2.0], 0.25, Unperturbed::Hold);
+        let text = serde_json::to_string(&p).unwrap();
+        assert!(text.contains(r#""unperturbed":"hold""#), "{text}");
+        let back: Population = serde_json::from_str(&text).unwrap();
         assert_eq!(back.action_noise(), p.action_noise());
         assert_eq!(back.score_dim(), 3 + 2);
 

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use pgpe::eval::{Explore, Scratch, rollout};
 use pgpe::prelude::*;
 use pgpe::rng::{Stream, derive_seed, rng_from_seed, standard_normal};
-use pgpe::strategy::ActionNoise;
+use pgpe::strategy::{ActionNoise, Unperturbed};
 use pgpe::testing::{LinearSystem, Quadratic};
 
 #[test]
@@ -22,6 +22,7 @@ fn one_step_noisy_rollout_by_hand() {
     let noise = ActionNoise {
         std: std.to_vec(),
         prob: 1.0,
+        unperturbed: Unperturbed::Mean,
     };
     let mut score = [9.0; 4];
     let explore = Explore {
@@ -50,6 +51,94 @@ fn one_step_noisy_rollout_by_hand() {
             score[2 + j],
             (n[j] * n[j] - std[j] * std[j]) / (std[j] * std[j] * std[j])
         );
+    }
+}
+
+/// One action dimension, observation 1, `steps` steps: remembers every action it is given.
+#[derive(Clone)]
+struct Recorder {
+    steps: u32,
+    actions: Vec<f64>,
+    space: BoxSpace,
+}
+
+impl Env for Recorder {
+    fn observation_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn action_space(&self) -> &BoxSpace {
+        &self.space
+    }
+    fn reset(&mut self, _seed: Option<u64>, obs: &mut [f64]) {
+        self.actions.clear();
+        obs[0] = 1.0;
+    }
+    fn step(&mut self, action: &[f64], obs: &mut [f64]) -> Transition {
+        self.actions.push(action[0]);
+        obs[0] = 1.0;
+        Transition {
+            reward: 0.0,
+            terminated: false,
+            truncated: self.actions.len() as u32 >= self.steps,
+        }
+    }
+    fn max_steps(&self) -> u32 {
+        self.steps
+    }
+}
+
+#[test]
+fn unperturbed_steps_play_the_mean_or_hold_the_last_noise() {
+    use rand::RngExt;
+    // μ = θ·1 = 0.7; p = 0.3 over 40 steps; σ = 0.5.
+    let (theta, sigma, prob) = ([0.7], 0.5, 0.3);
+    for unperturbed in [Unperturbed::Mean, Unperturbed::Hold] {
+        let mut env = Recorder {
+            steps: 40,
+            actions: Vec::new(),
+            space: BoxSpace::unbounded(1),
+        };
+        let mut policy = PolicySpec::default().build(1, 1);
+        let mut scratch = Scratch::for_env(&env);
+        let noise = ActionNoise {
+            std: vec![sigma],
+            prob,
+            unperturbed,
+        };
+        let mut score = [0.0; 2];
+        let explore = Explore {
+            noise: &noise,
+            score: &mut score,
+        };
+        rollout(
+            &mut env,
+            policy.as_mut(),
+            &theta,
+            5,
+            Some(explore),
+            &mut scratch,
+            |_| (),
+        );
+        // The same draws by hand: a uniform per step, a normal on the perturbed ones.
+        let mut rng = rng_from_seed(derive_seed(5, Stream::ActionNoise, 0));
+        let (mut held, mut perturbed, mut expected) = (0.0, 0, [0.0; 2]);
+        for &a in &env.actions {
+            if rng.random::<f64>() < prob {
+                let n = sigma * standard_normal(&mut rng);
+                held = n;
+                perturbed += 1;
+                expected[0] += n / (sigma * sigma);
+                expected[1] += (n * n - sigma * sigma) / (sigma * sigma * sigma);
+                assert_eq!(a, 0.7 + n);
+            } else if unperturbed == Unperturbed::Hold {
+                assert_eq!(a, 0.7 + held);
+            } else {
+                assert_eq!(a, 0.7);
+            }
+        }
+        assert!((5..35).contains(&perturbed), "{perturbed} perturbed steps");
+        // Held steps add nothing to the score: only the perturbed steps count.
+        assert_eq!(score, expected, "{unperturbed:?}");
     }
 }
 
@@ -140,6 +229,7 @@ fn reinforce_single_update_by_hand() {
             batch_size: 2,
             sigma_init: c,
             perturb_prob: 1.0,
+            unperturbed: Unperturbed::Mean,
             normalize,
         })
     };
@@ -176,6 +266,7 @@ fn enac_single_update_by_hand() {
             batch_size: 4,
             sigma_init: c,
             perturb_prob: 1.0,
+            unperturbed: Unperturbed::Mean,
             normalize,
             ridge: 1e-3,
             damping: 0.0,

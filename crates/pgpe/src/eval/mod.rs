@@ -27,7 +27,7 @@ use rand::RngExt;
 use crate::env::{Env, MakeEnv, Metric};
 use crate::policy::{Policy, PolicySpec};
 use crate::rng::{Rng, Stream, derive_seed, rng_from_seed, standard_normal};
-use crate::strategy::{ActionNoise, Population};
+use crate::strategy::{ActionNoise, Population, Unperturbed};
 use crate::{Error, Result};
 
 /// Buffers one episode needs (observation, action, and for an explored episode the
@@ -38,6 +38,8 @@ pub struct Scratch {
     action: Vec<f64>,
     mean: Vec<f64>,
     d_action: Vec<f64>,
+    /// The noise of the last perturbed step (`unperturbed = "hold"`).
+    held: Vec<f64>,
 }
 
 impl Scratch {
@@ -49,6 +51,7 @@ impl Scratch {
             action: vec![0.0; act_dim],
             mean: vec![0.0; act_dim],
             d_action: vec![0.0; act_dim],
+            held: vec![0.0; act_dim],
         }
     }
 }
@@ -124,7 +127,8 @@ pub struct Explore<'a> {
 /// when it is 1, without a draw) the action is a = μ + n, n_j ~ N(0, `noise.std[j]`²), and
 /// the step's score is added to `explore.score`: (∂μ/∂θ)ᵀ (a − μ)/σ² into the first P
 /// entries (through [`Policy::backprop`]), ((a_j − μ_j)² − σ_j²)/σ_j³ into the last A.
-/// Unperturbed steps play a = μ and add nothing. The draws come from
+/// Unperturbed steps play a = μ (with `unperturbed = "hold"`: a = μ + the last perturbed
+/// step's noise, zero before the first) and add nothing. The draws come from
 /// `derive_seed(seed, ActionNoise, 0)`. No allocation.
 pub fn rollout<E: Env + ?Sized>(
     env: &mut E,
@@ -138,6 +142,7 @@ pub fn rollout<E: Env + ?Sized>(
     let mut explore = explore.map(|x| {
         debug_assert_eq!(x.score.len(), params.len() + x.noise.std.len());
         x.score.fill(0.0);
+        scratch.held.fill(0.0);
         let rng = rng_from_seed(derive_seed(seed, Stream::ActionNoise, 0));
         (x, rng)
     });
@@ -176,9 +181,11 @@ fn explore_step(
         let (score_theta, score_sigma) = x.score.split_at_mut(params.len());
         let dims = noise.std.iter().zip(score_sigma.iter_mut());
         let bufs = scratch.action.iter_mut().zip(&scratch.mean);
-        for ((&sigma, ds), ((a, mu), da)) in dims.zip(bufs.zip(&mut scratch.d_action)) {
+        let outs = scratch.d_action.iter_mut().zip(scratch.held.iter_mut());
+        for ((&sigma, ds), ((a, mu), (da, held))) in dims.zip(bufs.zip(outs)) {
             let n = sigma * standard_normal(rng);
             *a = mu + n;
+            *held = n;
             *da = n / (sigma * sigma);
             *ds += (n * n - sigma * sigma) / (sigma * sigma * sigma);
         }
@@ -190,7 +197,15 @@ fn explore_step(
             score_theta,
         );
     } else {
-        scratch.action.copy_from_slice(&scratch.mean);
+        match noise.unperturbed {
+            Unperturbed::Mean => scratch.action.copy_from_slice(&scratch.mean),
+            Unperturbed::Hold => {
+                let bufs = scratch.mean.iter().zip(&scratch.held);
+                for (a, (mu, n)) in scratch.action.iter_mut().zip(bufs) {
+                    *a = mu + n;
+                }
+            }
+        }
     }
 }
 

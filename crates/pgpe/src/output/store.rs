@@ -233,8 +233,14 @@ impl RunStore {
         }
         let lock = lock(&dir)?;
         let runs = Self::peek(out, cfg)?;
-        // the outputs are written again: until then they are not complete
-        remove_files(&dir, is_leftover)?;
+        // the outputs are written again: until then they are not complete; a checkpoint
+        // of a finished run (a kill between writing the run and removing the checkpoint)
+        // is superseded by the run's file
+        let finished = |name: &str| {
+            arm_run(name, CHECKPOINT_PREFIX)
+                .is_some_and(|(arm, run)| runs.iter().any(|r| (r.arm, r.history.run) == (arm, run)))
+        };
+        remove_files(&dir, |name| is_leftover(name) || finished(name))?;
         let store = RunStore {
             dir,
             labels: cfg.labels(),
@@ -704,16 +710,20 @@ mod tests {
     }
 
     #[test]
-    fn open_removes_leftover_temporaries_and_the_mark_but_keeps_the_runs() {
+    fn open_removes_leftovers_the_mark_and_superseded_checkpoints_but_keeps_the_runs() {
         let (cfg, result) = sample();
         let tmp = tempfile::tempdir().unwrap();
         let store = RunStore::create(tmp.path(), &cfg).unwrap();
         store.save(&result.runs[0]).unwrap();
+        // a0-r0 finished; its checkpoint outlived it (killed before it was removed),
+        // while a1-r0's checkpoint belongs to a run still to finish
         for name in [
             ".a0-r1.tmp.json",
             ".a1-r0.json.tmp",
             COMPLETE_JSON,
             "notes.txt",
+            "checkpoint-a0-r0.json",
+            "checkpoint-a1-r0.json",
         ] {
             std::fs::write(store.dir().join(name), "{").unwrap();
         }
@@ -722,7 +732,13 @@ mod tests {
         assert_eq!(runs.len(), 1);
         assert_eq!(
             names(store.dir()),
-            [".lock", "a0-r0.json", "experiment.json", "notes.txt"]
+            [
+                ".lock",
+                "a0-r0.json",
+                "checkpoint-a1-r0.json",
+                "experiment.json",
+                "notes.txt"
+            ]
         );
     }
 

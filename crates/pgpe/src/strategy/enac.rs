@@ -61,7 +61,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::explore::{ActionSearch, validate_common};
-use super::{Population, SearchSpace, Strategy, StrategyStats};
+use super::{Population, SearchSpace, Strategy, StrategyStats, Unperturbed};
 use crate::error::{check_non_negative, check_positive};
 
 use crate::{Error, Result};
@@ -79,6 +79,10 @@ pub struct EnacConfig {
     pub sigma_init: f64,
     /// p ∈ (0, 1], the probability that a step is perturbed (default: 1).
     pub perturb_prob: f64,
+    /// What the other steps play when p < 1: `"mean"`, the controller's action (default),
+    /// or `"hold"`, the last perturbed step's noise held.
+    #[serde(skip_serializing_if = "Unperturbed::is_mean")]
+    pub unperturbed: Unperturbed,
     /// Normalise the natural gradient to unit length before the step (default: false).
     pub normalize: bool,
     /// Relative ridge, λ = ridge·tr(GᵀG)/K, used when the batch is smaller than K + 1 or
@@ -100,6 +104,7 @@ impl Default for EnacConfig {
             batch_size: 40,
             sigma_init: 2.0,
             perturb_prob: 1.0,
+            unperturbed: Unperturbed::Mean,
             normalize: false,
             ridge: 1e-3,
             damping: 3.0,
@@ -156,7 +161,7 @@ impl Enac {
             init,
             act_dim,
             config.sigma_init,
-            config.perturb_prob,
+            (config.perturb_prob, config.unperturbed),
             config.batch_size,
         );
         let m = search.num_params() + 1;

@@ -8,6 +8,7 @@
 //! ```text
 //! with probability p:   a_t = μ(s_t; w) + n_t,   n_t,j ~ N(0, σ_j²),   σ_j = expln(s_j)
 //! otherwise:            a_t = μ(s_t; w)          (adds nothing to the score)
+//!   or, unperturbed = "hold":  a_t = μ(s_t; w) + n_k  (k the last perturbed step; 0 before)
 //! expln(x) = eˣ (x < 0),  1 + ln(1 + x) (x ≥ 0);   expln′(x) = eˣ resp. 1/(1 + x)
 //! ```
 //!
@@ -31,7 +32,7 @@
 //! 3. F. Sehnke et al., "Parameter-exploring policy gradients", Neural Networks
 //!    23(4):551–559, 2010, §3 and §4.3 (perturbation probability).
 
-use super::{Population, check_returns};
+use super::{Population, Unperturbed, check_returns};
 use crate::error::check_positive;
 use crate::{Error, Result};
 use serde::{Deserialize, Serialize};
@@ -93,17 +94,20 @@ pub(crate) struct ActionSearch {
     dim: usize,
     sigma: Vec<f64>,
     prob: f64,
+    #[serde(default, skip_serializing_if = "Unperturbed::is_mean")]
+    unperturbed: Unperturbed,
     batch: usize,
     pending: Option<usize>,
 }
 
 impl ActionSearch {
-    /// w = `init`, `act_dim` action dimensions, each with s = expln⁻¹(`sigma_init`).
+    /// w = `init`, `act_dim` action dimensions, each with s = expln⁻¹(`sigma_init`),
+    /// perturbed with probability `prob` (the other steps as `unperturbed` says).
     pub(crate) fn new(
         init: Vec<f64>,
         act_dim: usize,
         sigma_init: f64,
-        prob: f64,
+        (prob, unperturbed): (f64, Unperturbed),
         batch: usize,
     ) -> Self {
         let dim = init.len();
@@ -115,6 +119,7 @@ impl ActionSearch {
             dim,
             sigma: vec![expln(s_init); act_dim],
             prob,
+            unperturbed,
             batch,
             pending: None,
         }
@@ -141,7 +146,7 @@ impl ActionSearch {
         for i in 0..self.batch {
             pop.row_mut(i).copy_from_slice(&self.theta[..self.dim]);
         }
-        pop.set_action_noise(&self.sigma, self.prob);
+        pop.set_action_noise(&self.sigma, self.prob, self.unperturbed);
         self.pending = Some(self.batch);
     }
 

@@ -39,7 +39,7 @@ pub mod supersym;
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::population::{ActionNoise, Population};
+pub use crate::population::{ActionNoise, Population, Unperturbed};
 use crate::{Error, Result};
 pub use cmaes::{CmaEs, CmaEsConfig};
 pub use enac::{Enac, EnacConfig};

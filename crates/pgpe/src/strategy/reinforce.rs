@@ -36,7 +36,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::explore::{ActionSearch, validate_common};
-use super::{Population, SearchSpace, Strategy, StrategyStats};
+use super::{Population, SearchSpace, Strategy, StrategyStats, Unperturbed};
 
 use crate::{Error, Result};
 
@@ -53,6 +53,10 @@ pub struct ReinforceConfig {
     pub sigma_init: f64,
     /// p ∈ (0, 1], the probability that a step is perturbed (default: 1).
     pub perturb_prob: f64,
+    /// What the other steps play when p < 1: `"mean"`, the controller's action (default),
+    /// or `"hold"`, the last perturbed step's noise held.
+    #[serde(skip_serializing_if = "Unperturbed::is_mean")]
+    pub unperturbed: Unperturbed,
     /// Normalise the gradient to unit length before the step (default: true).
     pub normalize: bool,
 }
@@ -64,6 +68,7 @@ impl Default for ReinforceConfig {
             batch_size: 10,
             sigma_init: 2.0,
             perturb_prob: 1.0,
+            unperturbed: Unperturbed::Mean,
             normalize: true,
         }
     }
@@ -105,7 +110,7 @@ impl Reinforce {
             init,
             act_dim,
             config.sigma_init,
-            config.perturb_prob,
+            (config.perturb_prob, config.unperturbed),
             config.batch_size,
         );
         Ok(Reinforce {
@@ -197,6 +202,21 @@ impl Strategy for Reinforce {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn unperturbed_is_written_only_when_it_holds() {
+        let default = toml::to_string(&ReinforceConfig::default()).unwrap();
+        assert!(!default.contains("unperturbed"), "{default}");
+        let held: ReinforceConfig = toml::from_str("unperturbed = \"hold\"").unwrap();
+        assert_eq!(held.unperturbed, Unperturbed::Hold);
+        assert!(
+            toml::to_string(&held)
+                .unwrap()
+                .contains("unperturbed = \"hold\"")
+        );
+        let bad = toml::from_str::<ReinforceConfig>("unperturbed = \"zero\"").unwrap_err();
+        assert!(bad.to_string().contains("unperturbed"), "{bad}");
+    }
 
     #[test]
     fn gradient_with_optimal_baseline_by_hand() {
