@@ -102,6 +102,22 @@ impl EnvConfig {
             },
         }
     }
+
+    /// Seconds of the task's time per control step (its control rate is the inverse):
+    /// cart-pole and FlexCube 0.02, ship 4, the robots their `dt`; `None` for Rastrigin,
+    /// which has no time.
+    pub fn control_period(&self) -> Option<f64> {
+        match self {
+            EnvConfig::Cartpole(_) => Some(crate::cartpole::DT),
+            EnvConfig::Flexcube(_) => Some(crate::flexcube::DT),
+            EnvConfig::Ship(_) => Some(crate::ship::DT),
+            EnvConfig::Rastrigin(_) => None,
+            #[cfg(feature = "rigid")]
+            EnvConfig::Biped(c) => Some(c.dt),
+            #[cfg(feature = "rigid")]
+            EnvConfig::Grasp(c) => Some(c.dt),
+        }
+    }
 }
 
 impl pgpe::env::MakeEnv for EnvConfig {

@@ -21,7 +21,8 @@
 //! [`curriculum`] (feature `rigid`) is the paper's grasping curriculum as stages of the
 //! library's staged runner, with its success-rate report.
 //!
-//! [`render`] draws a learned controller's episode (GIF and PNG strip).
+//! [`render`] draws a learned controller's episode (GIF and PNG strip); [`live`] draws
+//! the current state of a running environment with the same pictures, as RGB frames.
 //!
 //! [`testing`] holds the conformance checks every environment passes.
 //!
@@ -55,6 +56,7 @@ pub mod config;
 #[cfg(feature = "rigid")]
 pub mod curriculum;
 pub mod flexcube;
+pub mod live;
 mod picture;
 pub mod rastrigin;
 pub mod render;

@@ -1,11 +1,13 @@
 //! What every picture of an episode shares: the saved controller it replays, the
-//! options, what was written, the episode played through the one episode loop, and the
-//! choice of frames.
+//! options, what was written, the episode played through the one episode loop, the
+//! choice of frames, and one frame drawn into memory.
 
 use std::path::PathBuf;
 
 use pgpe::env::Env;
 use pgpe::eval::{Scratch, rollout};
+use plotters::coord::Shift;
+use plotters::prelude::*;
 
 use crate::config::EnvConfig;
 
@@ -52,6 +54,40 @@ pub struct Rendered {
     pub episode_return: f64,
     /// The replayed episode's length in steps.
     pub steps: u32,
+}
+
+/// One frame in memory: RGB pixels row by row, top row first (`height × width × 3`
+/// bytes, the layout of a NumPy array of shape (height, width, 3)).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The pixels, `3 · width · height` bytes.
+    pub rgb: Vec<u8>,
+}
+
+/// Draws one frame of `size` pixels with `draw` (which fills the area itself) into an
+/// [`Image`]; an error is the drawing's message.
+pub(crate) fn paint(
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+) -> Result<Image, String> {
+    pgpe::output::ensure_font()?;
+    let mut rgb = vec![0; 3 * size.0 as usize * size.1 as usize];
+    {
+        let root = BitMapBackend::with_buffer_and_format(&mut rgb, size)
+            .map_err(|e| e.to_string())?
+            .into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(Image {
+        width: size.0,
+        height: size.1,
+        rgb,
+    })
 }
 
 /// Panels per row of the PNG strip.

@@ -16,7 +16,8 @@
 //! `best_<arm>.json`) holds everything needed: environment, controller, parameters.
 //! [`render`] writes `<kind>.gif` and `<kind>_strip.png` into a folder. Frames are a
 //! fixed number of evenly spaced steps ([`RenderOptions::frames`], default 60), so
-//! rendering takes well under a second whatever the episode length.
+//! rendering takes well under a second whatever the episode length. The same drawing
+//! of one frame serves [`crate::live::Live`], which draws a running environment.
 
 use std::path::Path;
 
@@ -26,20 +27,23 @@ use plotters::prelude::*;
 
 use crate::config::EnvConfig;
 use crate::flexcube::{EDGES, FlexCube, SPRINGS};
-use crate::picture::{FONT, pick, play};
-pub use crate::picture::{RenderOptions, Rendered, STRIP_COLUMNS, SavedController, strip_grid};
+use crate::picture::{FONT, paint, pick, play};
+pub use crate::picture::{
+    Image, RenderOptions, Rendered, STRIP_COLUMNS, SavedController, strip_grid,
+};
 use crate::ship::{ON_COURSE, Ship};
 
-/// FlexCube frame size.
-const CUBE_SIZE: (u32, u32) = (480, 270);
-/// Ship frame size (two panels).
-const SHIP_SIZE: (u32, u32) = (640, 320);
-/// One recorded episode: per step (state 0 = after reset) what the pictures need.
-enum Trace {
+/// FlexCube frame size (width, height) in pixels.
+pub const CUBE_SIZE: (u32, u32) = (480, 270);
+/// Ship frame size (width, height) in pixels (two panels).
+pub const SHIP_SIZE: (u32, u32) = (640, 320);
+/// One recorded episode (or a running one, [`crate::live`]): per step (state 0 = after
+/// reset) what the pictures need.
+pub(crate) enum Trace {
     Cube {
         /// Vertex positions per state.
         pos: Vec<[[f64; 3]; 8]>,
-        /// Horizontal walking direction (unit vector in x–z) of the whole episode.
+        /// Horizontal walking direction (unit vector in x–z) the camera looks across.
         dir: [f64; 2],
     },
     Ship {
@@ -55,6 +59,54 @@ impl Trace {
             Trace::Ship { states } => states.len(),
         }
     }
+
+    fn kind(&self) -> &'static str {
+        match self {
+            Trace::Cube { .. } => "flexcube",
+            Trace::Ship { .. } => "ship",
+        }
+    }
+
+    /// The frame size in pixels.
+    pub(crate) fn size(&self) -> (u32, u32) {
+        match self {
+            Trace::Cube { .. } => CUBE_SIZE,
+            Trace::Ship { .. } => SHIP_SIZE,
+        }
+    }
+
+    /// The last state drawn as one frame of [`Trace::size`], as the GIF draws it.
+    pub(crate) fn last_frame(&self) -> Result<Image, String> {
+        paint(self.size(), |area| draw(area, self, self.len() - 1))
+    }
+}
+
+/// What a FlexCube picture needs of one state: the vertex positions.
+pub(crate) fn cube_state(env: &FlexCube) -> [[f64; 3]; 8] {
+    *env.positions()
+}
+
+/// What a ship picture needs of one state: (x, y, heading, speed).
+pub(crate) fn ship_state(env: &Ship) -> [f64; 4] {
+    let (p, s) = (env.position(), env.state());
+    [p[0], p[1], s.heading, s.speed]
+}
+
+/// The horizontal direction (unit vector in x–z) from the first state's centre of
+/// gravity to the last one's; +x while they are less than `min_distance` apart.
+pub(crate) fn walking_direction(pos: &[[[f64; 3]; 8]], min_distance: f64) -> [f64; 2] {
+    let cog = |p: &[[f64; 3]; 8]| {
+        let s = p.iter().fold([0.0; 2], |s, v| [s[0] + v[0], s[1] + v[2]]);
+        [s[0] / 8.0, s[1] / 8.0]
+    };
+    let (a, b) = (cog(&pos[0]), cog(&pos[pos.len() - 1]));
+    let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
+    let n = (dx * dx + dz * dz).sqrt();
+    if n > min_distance {
+        [dx / n, dz / n]
+    } else {
+        [1.0, 0.0]
+    }
 }
 
 fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)> {
@@ -62,28 +114,14 @@ fn record(saved: &SavedController, seed: u64) -> pgpe::Result<(Trace, f64, u32)>
         EnvConfig::Flexcube(c) => {
             let mut env = FlexCube::new(c.clone())?;
             let mut pos = Vec::new();
-            let (ret, steps) = play(&mut env, saved, seed, |e| pos.push(*e.positions()));
-            let cog = |p: &[[f64; 3]; 8]| {
-                let s = p.iter().fold([0.0; 2], |s, v| [s[0] + v[0], s[1] + v[2]]);
-                [s[0] / 8.0, s[1] / 8.0]
-            };
-            let (a, b) = (cog(&pos[0]), cog(&pos[pos.len() - 1]));
-            let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
-            let n = (dx * dx + dz * dz).sqrt();
-            let dir = if n > 1e-9 {
-                [dx / n, dz / n]
-            } else {
-                [1.0, 0.0]
-            };
+            let (ret, steps) = play(&mut env, saved, seed, |e| pos.push(cube_state(e)));
+            let dir = walking_direction(&pos, 1e-9);
             Ok((Trace::Cube { pos, dir }, ret, steps))
         }
         EnvConfig::Ship(c) => {
             let mut env = Ship::new(c.clone())?;
             let mut states = Vec::new();
-            let (ret, steps) = play(&mut env, saved, seed, |e| {
-                let (p, s) = (e.position(), e.state());
-                states.push([p[0], p[1], s.heading, s.speed]);
-            });
+            let (ret, steps) = play(&mut env, saved, seed, |e| states.push(ship_state(e)));
             Ok((Trace::Ship { states }, ret, steps))
         }
         _ => Err(pgpe::Error::invalid(
@@ -119,10 +157,7 @@ pub fn render(
     }
     let (trace, episode_return, steps) = record(saved, seed)?;
     std::fs::create_dir_all(dir).map_err(|e| pgpe::Error::io(dir, e))?;
-    let (kind, size) = match trace {
-        Trace::Cube { .. } => ("flexcube", CUBE_SIZE),
-        Trace::Ship { .. } => ("ship", SHIP_SIZE),
-    };
+    let (kind, size) = (trace.kind(), trace.size());
     let gif = dir.join(format!("{kind}.gif"));
     let strip = dir.join(format!("{kind}_strip.png"));
     let plot_err = |path: &Path| {

@@ -17,13 +17,15 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use crate::config::EnvConfig;
-use crate::picture::{FONT, RenderOptions, Rendered, SavedController, pick, play, strip_grid};
+use crate::picture::{
+    FONT, Image, RenderOptions, Rendered, SavedController, paint, pick, play, strip_grid,
+};
 use crate::rigid::arm::Grasp;
 use crate::rigid::biped::{Biped, FLOOR_Y};
 use crate::rigid::{Part, Scene, Shape};
 
-/// Frame size.
-const SIZE: (u32, u32) = (420, 420);
+/// Frame size (width, height) in pixels.
+pub(crate) const SIZE: (u32, u32) = (420, 420);
 
 /// One drawn solid: its colour class and outline segments (3D) with stroke widths.
 #[derive(Clone, Copy)]
@@ -49,7 +51,7 @@ impl Ink {
 
 /// One state of an episode: solids as (ink, part, centre, quaternion), a caption and the
 /// point a close-up inset is centred on (grasp: the object), if any.
-struct Frame {
+pub(crate) struct Frame {
     solids: Vec<(Ink, Part, [f64; 3], [f64; 4])>,
     caption: String,
     focus: Option<[f64; 3]>,
@@ -86,6 +88,53 @@ fn solids(
         .collect()
 }
 
+/// One state of the biped, `t` seconds into the episode.
+pub(crate) fn biped_frame(e: &Biped, t: f64) -> Frame {
+    let s = e.scene();
+    Frame {
+        // The floor is a line; parked balls (far away) are not drawn.
+        solids: solids(s, |b| match b {
+            0 => None,
+            b if b >= s.num_bodies() - 3 => (s.position(b)[0].abs() < 50.0).then_some(Ink::Thing),
+            b if s.contact_force(b) > 0.0 && s.position(b)[1] < FLOOR_Y + 1.0 => Some(Ink::Contact),
+            _ => Some(Ink::Robot),
+        }),
+        caption: format!(
+            "t = {t:.2} s   head {:.1}   balls {}",
+            e.head_height(),
+            e.throws()
+        ),
+        focus: None,
+    }
+}
+
+/// One state of the grasping arm, `t` seconds into the episode.
+pub(crate) fn grasp_frame(e: &Grasp, t: f64) -> Frame {
+    let s = e.scene();
+    let object = e.object();
+    let held = e.holding();
+    Frame {
+        solids: solids(s, |b| {
+            Some(match b {
+                0 | 1 => Ink::Table,
+                b if b == object && held => Ink::Held,
+                b if b == object => Ink::Thing,
+                _ => Ink::Robot,
+            })
+        }),
+        caption: format!("t = {t:.2} s   lift {:+.2}", e.lift()),
+        focus: Some(s.position(object)),
+    }
+}
+
+/// `frame` drawn as one picture of [`SIZE`] with the camera of `kind` (`biped` or
+/// `grasp`), as the GIF draws it.
+pub(crate) fn picture(kind: &str, frame: &Frame) -> Result<Image, String> {
+    paint(SIZE, |area| {
+        draw(area, &View::of(kind), frame).map_err(|e| e.to_string())
+    })
+}
+
 fn record(
     saved: &SavedController,
     seed: u64,
@@ -93,51 +142,16 @@ fn record(
     let mut frames = Vec::new();
     match &saved.env {
         EnvConfig::Biped(c) => {
-            let mut env = Biped::new(c.clone())?;
+            let (mut env, dt) = (Biped::new(c.clone())?, c.dt);
             let (ret, steps) = play(&mut env, saved, seed, |e| {
-                let s = e.scene();
-                let t = frames.len() as f64 * c.dt;
-                frames.push(Frame {
-                    // The floor is a line; parked balls (far away) are not drawn.
-                    solids: solids(s, |b| match b {
-                        0 => None,
-                        b if b >= s.num_bodies() - 3 => {
-                            (s.position(b)[0].abs() < 50.0).then_some(Ink::Thing)
-                        }
-                        b if s.contact_force(b) > 0.0 && s.position(b)[1] < FLOOR_Y + 1.0 => {
-                            Some(Ink::Contact)
-                        }
-                        _ => Some(Ink::Robot),
-                    }),
-                    caption: format!(
-                        "t = {t:.2} s   head {:.1}   balls {}",
-                        e.head_height(),
-                        e.throws()
-                    ),
-                    focus: None,
-                });
+                frames.push(biped_frame(e, frames.len() as f64 * dt));
             });
             Ok(("biped", frames, ret, steps))
         }
         EnvConfig::Grasp(c) => {
-            let mut env = Grasp::new(c.clone())?;
+            let (mut env, dt) = (Grasp::new(c.clone())?, c.dt);
             let (ret, steps) = play(&mut env, saved, seed, |e| {
-                let s = e.scene();
-                let t = frames.len() as f64 * c.dt;
-                let object = e.object();
-                let held = e.holding();
-                frames.push(Frame {
-                    solids: solids(s, |b| {
-                        Some(match b {
-                            0 | 1 => Ink::Table,
-                            b if b == object && held => Ink::Held,
-                            b if b == object => Ink::Thing,
-                            _ => Ink::Robot,
-                        })
-                    }),
-                    caption: format!("t = {t:.2} s   lift {:+.2}", e.lift()),
-                    focus: Some(s.position(object)),
-                });
+                frames.push(grasp_frame(e, frames.len() as f64 * dt));
             });
             Ok(("grasp", frames, ret, steps))
         }
@@ -162,11 +176,7 @@ pub(crate) fn render(
         message,
     };
     pgpe::output::ensure_font().map_err(|m| err(&gif, m))?;
-    let view = if kind == "biped" {
-        View::biped()
-    } else {
-        View::grasp()
-    };
+    let view = View::of(kind);
     let picked = pick(frames.len(), options.frames);
     write_atomic_with(&gif, |tmp| {
         let root = BitMapBackend::gif(tmp, SIZE, options.delay_ms)
@@ -215,6 +225,15 @@ struct View {
 }
 
 impl View {
+    /// The camera of `kind`: `biped`, else the grasping arm's.
+    fn of(kind: &str) -> Self {
+        if kind == "biped" {
+            View::biped()
+        } else {
+            View::grasp()
+        }
+    }
+
     fn biped() -> Self {
         View {
             centre: [0.0, -4.0, 0.0],

@@ -6,12 +6,14 @@
 //! given, `step(action)` clips the action to the box and returns
 //! `(observation, reward, terminated, truncated)`. The time limit
 //! ([`Env::max_steps`](pgpe::env::Env::max_steps)) truncates, as the Rust episode loop
-//! ends every episode there. The Python class `pgpe.envs.PgpeEnv` wraps it as a
-//! `gymnasium.Env`.
+//! ends every episode there. With `frames=True` the task is a [`Live`] and `render()`
+//! returns its current state as a `uint8` array of shape (height, width, 3). The Python
+//! class `pgpe.envs.PgpeEnv` wraps it as a `gymnasium.Env`.
 
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray1};
 use pgpe::env::{Env, MakeEnv};
 use pgpe_envs::EnvConfig;
+use pgpe_envs::live::Live;
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use serde_json::Value;
@@ -25,10 +27,32 @@ pub(crate) fn env_config(kind: &str, fields_json: &str) -> PyResult<EnvConfig> {
     Ok(cfg)
 }
 
-/// One benchmark environment: `Env(kind, fields_json)`.
+/// The task, wrapped in a [`Live`] when frames are drawn.
+enum Task {
+    Plain(Box<dyn Env>),
+    Drawn(Live),
+}
+
+impl Task {
+    fn env(&self) -> &dyn Env {
+        match self {
+            Task::Plain(env) => env.as_ref(),
+            Task::Drawn(live) => live,
+        }
+    }
+
+    fn env_mut(&mut self) -> &mut dyn Env {
+        match self {
+            Task::Plain(env) => env.as_mut(),
+            Task::Drawn(live) => live,
+        }
+    }
+}
+
+/// One benchmark environment: `Env(kind, fields_json, frames=False)`.
 #[pyclass(module = "pgpe._pgpe", name = "Env", unsendable)]
 pub struct PyEnv {
-    env: Box<dyn Env>,
+    task: Task,
     config: EnvConfig,
     obs: Vec<f64>,
     steps: u32,
@@ -39,14 +63,24 @@ pub struct PyEnv {
 #[pymethods]
 impl PyEnv {
     #[new]
-    #[pyo3(signature = (kind, fields_json = "{}"))]
-    fn new(kind: &str, fields_json: &str) -> PyResult<Self> {
+    #[pyo3(signature = (kind, fields_json = "{}", frames = false))]
+    fn new(kind: &str, fields_json: &str, frames: bool) -> PyResult<Self> {
         guard(|| {
             let config = env_config(kind, fields_json)?;
-            let env = config.make().map_err(to_py)?;
-            let obs = vec![0.0; env.observation_space().dim()];
+            let task = if frames {
+                if pgpe_envs::live::frame_size(&config).is_none() {
+                    return Err(PyValueError::new_err(format!(
+                        "invalid value for `render_mode`: `{kind}` has no picture \
+                         (frames are drawn for `flexcube`, `ship`, `biped` and `grasp`)"
+                    )));
+                }
+                Task::Drawn(Live::new(&config).map_err(to_py)?)
+            } else {
+                Task::Plain(config.make().map_err(to_py)?)
+            };
+            let obs = vec![0.0; task.env().observation_space().dim()];
             Ok(PyEnv {
-                env,
+                task,
                 config,
                 obs,
                 steps: 0,
@@ -57,26 +91,51 @@ impl PyEnv {
 
     /// The observation box `(low, high)`.
     fn observation_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let b = self.env.observation_space();
+        let b = self.task.env().observation_space();
         (b.low.clone(), b.high.clone())
     }
 
     /// The action box `(low, high)`.
     fn action_bounds(&self) -> (Vec<f64>, Vec<f64>) {
-        let b = self.env.action_space();
+        let b = self.task.env().action_space();
         (b.low.clone(), b.high.clone())
     }
 
     /// The time limit in steps.
     #[getter]
     fn max_steps(&self) -> u32 {
-        self.env.max_steps()
+        self.task.env().max_steps()
+    }
+
+    /// Seconds of the task's time per step (`None` for Rastrigin).
+    #[getter]
+    fn control_period(&self) -> Option<f64> {
+        self.config.control_period()
+    }
+
+    /// The frame size `(width, height)` in pixels, `None` if the task has no picture.
+    #[getter]
+    fn frame_size(&self) -> Option<(u32, u32)> {
+        pgpe_envs::live::frame_size(&self.config)
+    }
+
+    /// The current state as a `uint8` array of shape (height, width, 3); needs
+    /// `frames=True`.
+    fn render<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let Task::Drawn(live) = &self.task else {
+            return Err(PyRuntimeError::new_err(
+                "render() needs an environment made with frames=True",
+            ));
+        };
+        let image = guard(|| live.frame().map_err(to_py))?;
+        let (h, w) = (image.height as usize, image.width as usize);
+        PyArray1::from_vec(py, image.rgb).reshape([h, w, 3])
     }
 
     /// The known maximum return, if the task has one.
     #[getter]
     fn max_return(&self) -> Option<f64> {
-        self.env.max_return()
+        self.task.env().max_return()
     }
 
     /// The settings as JSON (the `env` table of an experiment, every field resolved).
@@ -98,7 +157,7 @@ impl PyEnv {
         seed: Option<u64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         guard(|| {
-            self.env.reset(seed, &mut self.obs);
+            self.task.env_mut().reset(seed, &mut self.obs);
             Ok(())
         })?;
         self.steps = 0;
@@ -118,7 +177,7 @@ impl PyEnv {
             ));
         }
         let action = action.as_slice()?;
-        let dim = self.env.action_space().dim();
+        let dim = self.task.env().action_space().dim();
         if action.len() != dim {
             return Err(PyValueError::new_err(format!(
                 "invalid value for `action`: has {} values, the task takes {dim}",
@@ -128,9 +187,9 @@ impl PyEnv {
         if action.iter().any(|a| a.is_nan()) {
             return Err(PyValueError::new_err("invalid value for `action`: NaN"));
         }
-        let t = guard(|| Ok(self.env.step(action, &mut self.obs)))?;
+        let t = guard(|| Ok(self.task.env_mut().step(action, &mut self.obs)))?;
         self.steps += 1;
-        let truncated = !t.terminated && (t.truncated || self.steps >= self.env.max_steps());
+        let truncated = !t.terminated && (t.truncated || self.steps >= self.task.env().max_steps());
         self.done = t.terminated || truncated;
         Ok((
             PyArray1::from_slice(py, &self.obs),
@@ -142,7 +201,8 @@ impl PyEnv {
 
     /// Named numbers about the episode just played (the grasp's `success` and `held`).
     fn episode_metrics(&self) -> Vec<(String, f64)> {
-        self.env
+        self.task
+            .env()
             .episode_metrics()
             .into_iter()
             .map(|m| (m.name.to_string(), m.value))

@@ -15,6 +15,13 @@ Keywords of ``gymnasium.make("pgpe/ShipSteering-v0", noise=False)`` are the fiel
 the task's ``env = { kind = … }`` table in an experiment file (same names, defaults and
 errors). Observations and actions are float64 boxes; actions are clipped to the box, as
 in the Rust episode loop; the task's time limit truncates.
+
+``render_mode="rgb_array"`` (FlexCube, biped, ship steering, grasping) makes ``render()``
+return the current state as a ``uint8`` array of shape (height, width, 3), drawn in Rust
+with the pictures of ``pgpe render``: FlexCube (270, 480, 3), ship (320, 640, 3), biped
+and arm (420, 420, 3). The cart-pole and Rastrigin have no picture (their
+``metadata["render_modes"]`` is empty). ``metadata["render_fps"]`` is the task's control
+rate (steps per second of the task's time: 50, 0.25 for the ship, 100 for the robots).
 """
 
 import json
@@ -40,19 +47,25 @@ ENV_IDS = {
 class PgpeEnv(gymnasium.Env):
     """One task of ``pgpe-envs`` (kind `kind`, settings `fields`) as a ``gymnasium.Env``."""
 
-    metadata = {"render_modes": []}
+    #: The modes of the tasks with a picture; each instance's ``metadata`` says its own.
+    metadata = {"render_modes": ["rgb_array"]}
 
     def __init__(self, kind, render_mode=None, **fields):
-        if render_mode is not None:
-            raise ValueError(f"invalid value for `render_mode`: {render_mode!r} (no frames are drawn from Python yet)")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"invalid value for `render_mode`: {render_mode!r} (None or 'rgb_array')")
         self.kind = kind
-        self._env = _pgpe.Env(kind, settings_json(fields))
+        self._env = _pgpe.Env(kind, settings_json(fields), frames=render_mode is not None)
+        drawn = self._env.frame_size is not None
+        period = self._env.control_period
+        self.metadata = {"render_modes": ["rgb_array"] if drawn else []}
+        if period is not None:
+            self.metadata["render_fps"] = 1.0 / period
         self.config = json.loads(self._env.config_json())
         lo, hi = self._env.observation_bounds()
         self.observation_space = spaces.Box(np.array(lo), np.array(hi), dtype=np.float64)
         lo, hi = self._env.action_bounds()
         self.action_space = spaces.Box(np.array(lo), np.array(hi), dtype=np.float64)
-        self.render_mode = None
+        self.render_mode = render_mode
         self.max_steps = self._env.max_steps
         self.max_return = self._env.max_return
 
@@ -75,6 +88,13 @@ class PgpeEnv(gymnasium.Env):
         obs, reward, terminated, truncated = self._env.step(a)
         info = dict(self._env.episode_metrics()) if (terminated or truncated) else {}
         return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def render(self):
+        """The current state as a ``uint8`` array (height, width, 3) with
+        ``render_mode="rgb_array"``; None without a render mode."""
+        if self.render_mode is None:
+            return None
+        return self._env.render()
 
 
 def register_all():
