@@ -69,7 +69,7 @@ def test_frames_leave_the_episode_unchanged():
     def episode(render_mode):
         env = gymnasium.make("pgpe/ShipSteering-v0", render_mode=render_mode)
         obs, _ = env.reset(seed=2)
-        out = [obs]
+        out = [np.append(obs, 0.0)]
         for _ in range(50):
             obs, r, _, _, _ = env.step(np.array([0.5, -0.2]))
             out.append(np.append(obs, r))
