@@ -59,13 +59,13 @@ pub struct Live {
 /// The environment and what its picture needs of the episode so far.
 enum Task {
     /// The cube and its [`Trace::Cube`].
-    Cube(FlexCube, Trace),
+    Cube(Box<FlexCube>, Trace),
     /// The ship and its [`Trace::Ship`].
-    Ship(Ship, Trace),
+    Ship(Box<Ship>, Trace),
     #[cfg(feature = "rigid")]
-    Biped(Biped),
+    Biped(Box<Biped>),
     #[cfg(feature = "rigid")]
-    Grasp(Grasp),
+    Grasp(Box<Grasp>),
 }
 
 impl Live {
@@ -75,7 +75,7 @@ impl Live {
     pub fn new(config: &EnvConfig) -> pgpe::Result<Live> {
         let task = match config {
             EnvConfig::Flexcube(c) => {
-                let env = FlexCube::new(c.clone())?;
+                let env = Box::new(FlexCube::new(c.clone())?);
                 let trace = Trace::Cube {
                     pos: vec![cube_state(&env)],
                     dir: [1.0, 0.0],
@@ -83,16 +83,16 @@ impl Live {
                 Task::Cube(env, trace)
             }
             EnvConfig::Ship(c) => {
-                let env = Ship::new(c.clone())?;
+                let env = Box::new(Ship::new(c.clone())?);
                 let trace = Trace::Ship {
                     states: vec![ship_state(&env)],
                 };
                 Task::Ship(env, trace)
             }
             #[cfg(feature = "rigid")]
-            EnvConfig::Biped(c) => Task::Biped(Biped::new(c.clone())?),
+            EnvConfig::Biped(c) => Task::Biped(Box::new(Biped::new(c.clone())?)),
             #[cfg(feature = "rigid")]
-            EnvConfig::Grasp(c) => Task::Grasp(Grasp::new(c.clone())?),
+            EnvConfig::Grasp(c) => Task::Grasp(Box::new(Grasp::new(c.clone())?)),
             EnvConfig::Cartpole(_) | EnvConfig::Rastrigin(_) => {
                 return Err(pgpe::Error::invalid(
                     "env.kind",
@@ -127,23 +127,23 @@ impl Live {
 
     fn env(&self) -> &dyn Env {
         match &self.task {
-            Task::Cube(env, _) => env,
-            Task::Ship(env, _) => env,
+            Task::Cube(env, _) => env.as_ref(),
+            Task::Ship(env, _) => env.as_ref(),
             #[cfg(feature = "rigid")]
-            Task::Biped(env) => env,
+            Task::Biped(env) => env.as_ref(),
             #[cfg(feature = "rigid")]
-            Task::Grasp(env) => env,
+            Task::Grasp(env) => env.as_ref(),
         }
     }
 
     fn env_mut(&mut self) -> &mut dyn Env {
         match &mut self.task {
-            Task::Cube(env, _) => env,
-            Task::Ship(env, _) => env,
+            Task::Cube(env, _) => env.as_mut(),
+            Task::Ship(env, _) => env.as_mut(),
             #[cfg(feature = "rigid")]
-            Task::Biped(env) => env,
+            Task::Biped(env) => env.as_mut(),
             #[cfg(feature = "rigid")]
-            Task::Grasp(env) => env,
+            Task::Grasp(env) => env.as_mut(),
         }
     }
 

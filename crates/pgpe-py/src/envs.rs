@@ -30,21 +30,21 @@ pub(crate) fn env_config(kind: &str, fields_json: &str) -> PyResult<EnvConfig> {
 /// The task, wrapped in a [`Live`] when frames are drawn.
 enum Task {
     Plain(Box<dyn Env>),
-    Drawn(Live),
+    Drawn(Box<Live>),
 }
 
 impl Task {
     fn env(&self) -> &dyn Env {
         match self {
             Task::Plain(env) => env.as_ref(),
-            Task::Drawn(live) => live,
+            Task::Drawn(live) => live.as_ref(),
         }
     }
 
     fn env_mut(&mut self) -> &mut dyn Env {
         match self {
             Task::Plain(env) => env.as_mut(),
-            Task::Drawn(live) => live,
+            Task::Drawn(live) => live.as_mut(),
         }
     }
 }
@@ -74,7 +74,7 @@ impl PyEnv {
                          (frames are drawn for `flexcube`, `ship`, `biped` and `grasp`)"
                     )));
                 }
-                Task::Drawn(Live::new(&config).map_err(to_py)?)
+                Task::Drawn(Box::new(Live::new(&config).map_err(to_py)?))
             } else {
                 Task::Plain(config.make().map_err(to_py)?)
             };
