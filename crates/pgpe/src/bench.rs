@@ -4,8 +4,8 @@
 //! around the call):
 //!
 //! * [`time_optimizer`]: ask + tell of the one PGPE strategy ([`Pgpe`]) with the peers'
-//!   flavour ([`optimizer_config`]: the `clipup` preset in f32 with counter noise) on the
-//!   sphere, the
+//!   flavour ([`optimizer_config`]: the `clipup` preset in f32 with counter noise, or
+//!   with the shared noise table) on the sphere, the
 //!   evaluation timed apart, with the population [materialised](Mode::Materialised) as
 //!   one popsize × dim matrix or [streamed](Mode::Streamed) pair by pair. The
 //!   repetitions follow [`time_cell`]'s protocol ([`Reps`]); the medians come back as a
@@ -152,15 +152,20 @@ pub fn available_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
-/// The name of the optimiser variant measured in `mode` on `threads` threads
-/// (`"ClipUp f32 streamed, 4 threads"`).
-pub fn variant(mode: Mode, threads: usize) -> String {
+/// The name of the optimiser variant measured with `noise` in `mode` on `threads`
+/// threads (`"ClipUp f32 streamed, 4 threads"` with counter noise,
+/// `"ClipUp f32 table streamed, 4 threads"` with the table).
+pub fn variant(mode: Mode, noise: Noise, threads: usize) -> String {
     let t = if threads == 1 {
         "1 thread".to_string()
     } else {
         format!("{threads} threads")
     };
-    format!("ClipUp f32 {}, {t}", mode.name())
+    let source = match noise {
+        Noise::Table => "table ",
+        Noise::Counter | Noise::Stream => "",
+    };
+    format!("ClipUp f32 {source}{}, {t}", mode.name())
 }
 
 /// Whether an n × p cell counts as large: N·P ≥ 5·10⁷ entries.
@@ -223,13 +228,14 @@ fn secs(t0: Instant, t1: Instant) -> f64 {
 }
 
 /// The PGPE that [`time_optimizer`] times: the `clipup` preset (the peers' flavour:
-/// centred ranks, batch-mean baseline, ClipUp, σ changes ≤ 20 %) in f32 with counter
-/// noise, σ_init = 0.1 (pgpelib's default), `p` candidates.
-pub fn optimizer_config(p: usize) -> PgpeConfig {
+/// centred ranks, batch-mean baseline, ClipUp, σ changes ≤ 20 %) in f32 with `noise`
+/// (counter, or the table of the default size), σ_init = 0.1 (pgpelib's default), `p`
+/// candidates.
+pub fn optimizer_config(p: usize, noise: Noise) -> PgpeConfig {
     PgpeConfig {
         samples: p,
         numbers: Numbers::F32,
-        noise: Noise::Counter,
+        noise,
         search_radius: None,
         sigma_init: 0.1,
         sigma_min: 0.0,
@@ -245,12 +251,23 @@ pub fn optimizer_config(p: usize) -> PgpeConfig {
 /// candidates are generated on the calling thread below [`PARALLEL_MIN`] population
 /// entries (a rayon hand-off costs more), like the optimiser's own loops.
 ///
-/// Errors: [`Error::InvalidConfig`] for `dim` 0 or a popsize the strategy refuses.
-pub fn time_optimizer(n: usize, p: usize, mode: Mode, reps: Reps) -> Result<Timing> {
+/// With the table the first generation (a warm-up, untimed unless `reps.warmup` is 0)
+/// also draws the table.
+///
+/// Errors: [`Error::InvalidConfig`] for `dim` 0, a popsize the strategy refuses, or
+/// `noise = stream` (the f32 engine needs counter or table noise).
+pub fn time_optimizer(
+    n: usize,
+    p: usize,
+    mode: Mode,
+    noise: Noise,
+    reps: Reps,
+) -> Result<Timing> {
     if n == 0 {
         return Err(Error::invalid("dim", "must be at least 1"));
     }
-    let mut es = Pgpe::new(optimizer_config(p), vec![1.0; n], None).map_err(|e| match e {
+    let config = optimizer_config(p, noise);
+    let mut es = Pgpe::new(config, vec![1.0; n], None).map_err(|e| match e {
         Error::InvalidConfig { field, reason } if field == "samples" => {
             Error::invalid("popsize", reason)
         }
@@ -418,10 +435,17 @@ mod tests {
     #[test]
     fn variants_and_thread_counts() {
         assert_eq!(
-            variant(Mode::Materialised, 1),
+            variant(Mode::Materialised, Noise::Counter, 1),
             "ClipUp f32 materialised, 1 thread"
         );
-        assert_eq!(variant(Mode::Streamed, 4), "ClipUp f32 streamed, 4 threads");
+        assert_eq!(
+            variant(Mode::Streamed, Noise::Counter, 4),
+            "ClipUp f32 streamed, 4 threads"
+        );
+        assert_eq!(
+            variant(Mode::Streamed, Noise::Table, 2),
+            "ClipUp f32 table streamed, 2 threads"
+        );
         assert_eq!(thread_counts(1), [1]);
         assert_eq!(thread_counts(0), [1]);
         assert_eq!(thread_counts(8), [1, 8]);
@@ -499,13 +523,15 @@ mod tests {
             large_reps: 1,
         };
         for mode in Mode::ALL {
-            let t = time_optimizer(16, 8, mode, reps).unwrap();
+            let t = time_optimizer(16, 8, mode, Noise::Counter, reps).unwrap();
             assert_eq!(t.reps, 1, "{mode:?}");
             assert!(t.ask_ms >= 0.0 && t.tell_ms >= 0.0 && t.gen_ms >= t.ask_ms);
         }
-        let err = time_optimizer(0, 8, Mode::Materialised, reps).unwrap_err();
+        let err = time_optimizer(0, 8, Mode::Materialised, Noise::Counter, reps).unwrap_err();
         assert!(matches!(&err, Error::InvalidConfig { field, .. } if field == "dim"));
-        assert!(time_optimizer(4, 3, Mode::Streamed, reps).is_err());
+        assert!(time_optimizer(4, 3, Mode::Streamed, Noise::Counter, reps).is_err());
+        let err = time_optimizer(4, 4, Mode::Streamed, Noise::Stream, reps).unwrap_err();
+        assert!(matches!(&err, Error::InvalidConfig { field, .. } if field == "numbers"));
     }
 
     #[test]

@@ -30,6 +30,12 @@ fn variants() -> Vec<StrategyConfig> {
         ..clipup.clone()
     }));
     v.push(StrategyConfig::Pgpe(PgpeConfig {
+        numbers: Numbers::F32,
+        noise: Noise::Table,
+        table_size: Some(1 << 16),
+        ..clipup.clone()
+    }));
+    v.push(StrategyConfig::Pgpe(PgpeConfig {
         optimizer: Optimizer::Adam,
         learning_rate: 0.1,
         ..clipup.clone()
@@ -201,6 +207,8 @@ fn every_pgpe_field_combination_keeps_the_contract() {
                             (Numbers::F64, Noise::Counter),
                             (Numbers::F32, Noise::Counter),
                             (Numbers::F32, Noise::Stream),
+                            (Numbers::F32, Noise::Table),
+                            (Numbers::F64, Noise::Table),
                         ] {
                             for population in
                                 [PopulationMode::Materialised, PopulationMode::Streamed]
@@ -215,6 +223,7 @@ fn every_pgpe_field_combination_keeps_the_contract() {
                                         sigma_update,
                                         numbers,
                                         noise,
+                                        table_size: (noise == Noise::Table).then_some(1 << 13),
                                         population,
                                         reuse_window,
                                         reduction: Reduction::Mean,

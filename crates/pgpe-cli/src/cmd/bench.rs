@@ -4,8 +4,9 @@
 //!
 //! `bench optimizer --peers-json` speaks the JSON-lines protocol of
 //! `shared/bench/peers/README.md`: for every cell of `PEERS_SIZES` and every variant
-//! (1 thread / all threads × materialised / streamed) it re-executes this binary, so
-//! that each variant's peak RSS (VmHWM) is its own.
+//! (counter noise / the shared table × materialised / streamed × 1 thread / all
+//! threads) it re-executes this binary, so that each variant's peak RSS (VmHWM) is its
+//! own.
 
 use std::path::Path;
 use std::process::Command;
@@ -16,6 +17,7 @@ use pgpe::bench::{
     Mode as BenchMode, Reps, RolloutBench, available_threads, load1, peak_rss_mb, thread_counts,
     time_optimizer, variant,
 };
+use pgpe::strategy::Noise;
 use pgpe_envs::EnvConfig;
 use serde_json::json;
 
@@ -46,6 +48,33 @@ enum Mode {
     Streamed,
 }
 
+/// Where the normals come from (the strategy's `noise`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+enum NoiseArg {
+    /// Philox counters, a normal drawn per coordinate.
+    Counter,
+    /// Slices of the shared noise table (of its default size).
+    Table,
+}
+
+impl NoiseArg {
+    const ALL: [NoiseArg; 2] = [NoiseArg::Counter, NoiseArg::Table];
+
+    fn noise(self) -> Noise {
+        match self {
+            NoiseArg::Counter => Noise::Counter,
+            NoiseArg::Table => Noise::Table,
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            NoiseArg::Counter => "counter",
+            NoiseArg::Table => "table",
+        }
+    }
+}
+
 impl From<Mode> for BenchMode {
     fn from(mode: Mode) -> Self {
         match mode {
@@ -69,6 +98,9 @@ struct OptimizerArgs {
     /// Materialised matrix or streamed candidates.
     #[arg(long, value_enum, default_value_t = Mode::Materialised)]
     mode: Mode,
+    /// Counter noise or the shared noise table.
+    #[arg(long, value_enum, default_value_t = NoiseArg::Counter)]
+    noise: NoiseArg,
     /// Print the peers' JSON lines for every cell of PEERS_SIZES and every variant.
     #[arg(long)]
     peers_json: bool,
@@ -129,7 +161,7 @@ pub const MAX_CELLS: usize = 1 << 30;
 
 fn optimizer(a: &OptimizerArgs) -> Result<()> {
     let reps = reps_from_env()?;
-    let (n, p, mode) = (a.dim, a.popsize, BenchMode::from(a.mode));
+    let (n, p, mode, noise) = (a.dim, a.popsize, BenchMode::from(a.mode), a.noise.noise());
     if n == 0 {
         bail!("--dim: must be at least 1");
     }
@@ -142,14 +174,14 @@ fn optimizer(a: &OptimizerArgs) -> Result<()> {
     let (threads, timing) = with_threads(a.threads, || {
         (
             rayon::current_num_threads(),
-            time_optimizer(n, p, mode, reps),
+            time_optimizer(n, p, mode, noise, reps),
         )
     })?;
     let t = timing?;
     if a.cell_json {
         let rec = json!({
             "lib": "pgpe-rs",
-            "variant": variant(mode, threads),
+            "variant": variant(mode, noise, threads),
             "n": n, "p": p, "dtype": "float32",
             "reps": t.reps,
             "ask_ms": t.ask_ms, "tell_ms": t.tell_ms, "gen_ms": t.gen_ms, "eval_ms": t.eval_ms,
@@ -161,7 +193,7 @@ fn optimizer(a: &OptimizerArgs) -> Result<()> {
         outln!(
             "{} N={n} P={p}: ask {:.4} ms, tell {:.4} ms, ask+tell {:.4} ms (median of {}), \
              peak RSS {:.0} MB",
-            variant(mode, threads),
+            variant(mode, noise, threads),
             t.ask_ms,
             t.tell_ms,
             t.gen_ms,
@@ -194,25 +226,36 @@ fn peers_json() -> Result<()> {
                 ))
             })
             .with_context(|| format!("PEERS_SIZES: cannot parse cell {cell:?} (want NxP)"))?;
-        for mode in BenchMode::ALL {
-            for t in thread_counts(all) {
-                run_cell(&exe, n, p, mode, t)?;
+        for noise in NoiseArg::ALL {
+            for mode in BenchMode::ALL {
+                for t in thread_counts(all) {
+                    run_cell(&exe, n, p, mode, noise, t)?;
+                }
             }
         }
     }
     Ok(())
 }
 
-fn run_cell(exe: &Path, n: usize, p: usize, mode: BenchMode, threads: usize) -> Result<()> {
+fn run_cell(
+    exe: &Path,
+    n: usize,
+    p: usize,
+    mode: BenchMode,
+    noise: NoiseArg,
+    threads: usize,
+) -> Result<()> {
     let out = Command::new(exe)
         .args(["bench", "optimizer", "--cell-json", "--mode", mode.name()])
+        .args(["--noise", noise.name()])
         .args(["--dim", &n.to_string(), "--popsize", &p.to_string()])
         .args(["--threads", &threads.to_string()])
         .output()
         .context("running a benchmark cell")?;
     if !out.status.success() {
         bail!(
-            "cell {n}x{p} {} {threads} threads failed: {}",
+            "cell {n}x{p} {} {} {threads} threads failed: {}",
+            noise.name(),
             mode.name(),
             String::from_utf8_lossy(&out.stderr).trim()
         );

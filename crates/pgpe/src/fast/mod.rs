@@ -92,6 +92,7 @@
 
 pub mod noise;
 pub mod shaping;
+pub mod table;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -100,6 +101,7 @@ use crate::error::{check_non_negative, check_positive, check_range};
 use crate::{Error, Result};
 use noise::{CHUNK, NoiseStream};
 use shaping::{clip_factor, gradient_step};
+use table::NoiseTable;
 
 /// Below this many population entries (popsize × dim) a generation runs on the calling
 /// thread: a rayon hand-off costs more than the work. Results do not depend on it.
@@ -145,9 +147,30 @@ pub enum SigmaStep {
     Multiplicative,
 }
 
+/// Where the normals zₖ of an [`Engine`] come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum EngineNoise {
+    /// Philox normals of (key, generation, pair, coordinate), see [`noise`] (default).
+    #[default]
+    Counter,
+    /// Slices of one shared table of `size` normals drawn at the first `ask`, see
+    /// [`table`].
+    Table {
+        /// Normals in the table T (see [`table::check_size`]).
+        size: usize,
+    },
+}
+
+impl EngineNoise {
+    /// Whether this is the counter noise (the default, not written when serialised).
+    pub fn is_counter(&self) -> bool {
+        *self == EngineNoise::Counter
+    }
+}
+
 /// The update rules of an [`Engine`]; `Default` is the peers' benchmark flavour
 /// (pgpelib): ClipUp with α = 0.075, v_max = 0.15, momentum 0.9, no weight decay,
-/// additive σ steps clipped to ±20 %, no bounds on σ.
+/// additive σ steps clipped to ±20 %, no bounds on σ, counter noise.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EngineSettings {
     /// The centre's step.
@@ -163,6 +186,9 @@ pub struct EngineSettings {
     pub sigma_max: f64,
     /// `Some(c)`, c ∈ [0, 1): each σᵢ changes by at most the fraction c per generation.
     pub sigma_max_change: Option<f64>,
+    /// The source of the normals.
+    #[serde(default, skip_serializing_if = "EngineNoise::is_counter")]
+    pub noise: EngineNoise,
 }
 
 impl Default for EngineSettings {
@@ -178,6 +204,7 @@ impl Default for EngineSettings {
             sigma_min: 0.0,
             sigma_max: f64::INFINITY,
             sigma_max_change: Some(0.2),
+            noise: EngineNoise::Counter,
         }
     }
 }
@@ -258,6 +285,13 @@ pub struct Engine {
     grad: Vec<f32>,
     /// Per-chunk partial sums of squares (fixed chunks ⇒ fixed reduction order).
     partial: Vec<f64>,
+    /// The shared table with [`EngineNoise::Table`], once the first `ask` has drawn it
+    /// (serialised as its key and size, rebuilt when read back).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    table: Option<NoiseTable>,
+    /// The table offsets oₖ of the last ask's pairs (recomputed when missing).
+    #[serde(skip)]
+    offsets: Vec<usize>,
 }
 
 impl Engine {
@@ -266,7 +300,8 @@ impl Engine {
     ///
     /// Errors name the field: the settings' (see [`EngineSettings::validate`]), `init`
     /// (empty or not finite), `sigma_init` (not finite and > 0, or outside
-    /// [sigma_min, sigma_max]), `pairs` (0 or above 2³² − 1).
+    /// [sigma_min, sigma_max]), `pairs` (0 or above 2³² − 1), `table_size` (see
+    /// [`table::check_size`]).
     pub fn new(
         settings: EngineSettings,
         init: &[f32],
@@ -298,6 +333,9 @@ impl Engine {
             ));
         }
         let dim = init.len();
+        if let EngineNoise::Table { size } = settings.noise {
+            table::check_size(size, dim, pairs)?;
+        }
         let (velocity, second_moment) = match settings.center {
             CenterStep::Plain => (Vec::new(), Vec::new()),
             CenterStep::ClipUp { .. } => (vec![0.0; dim], Vec::new()),
@@ -314,6 +352,8 @@ impl Engine {
             second_moment,
             grad: vec![0.0; dim],
             partial: vec![0.0; dim.div_ceil(CHUNK)],
+            table: None,
+            offsets: Vec::with_capacity(pairs),
         })
     }
 
@@ -378,14 +418,15 @@ impl Engine {
                 got: pop.len(),
             });
         }
-        let stream = NoiseStream::new(key, self.generation);
+        self.prepare(key);
+        let source = self.source(key);
         let (mu, sigma) = (&self.mu[..], &self.sigma[..]);
         let pair = |(k, rows): (usize, &mut [f32])| {
             let (plus, minus) = rows.split_at_mut(dim);
             let chunk = |(c, (plus, minus)): (usize, (&mut [f32], &mut [f32]))| {
                 let r = c * CHUNK..c * CHUNK + plus.len();
                 write_pair(
-                    &stream,
+                    &source,
                     k as u32,
                     r.start,
                     &mu[r.clone()],
@@ -419,11 +460,35 @@ impl Engine {
     /// generator (nothing is stored), bit for bit the rows [`Engine::ask`] writes with
     /// that key.
     pub fn ask_streamed(&mut self, key: u64) -> Candidates<'_> {
+        self.prepare(key);
         self.key = Some(key);
         Candidates {
             engine: self,
-            stream: NoiseStream::new(key, self.generation),
+            source: self.source(key),
         }
+    }
+
+    /// With table noise: draws the table from `key` if there is none yet (the first ask)
+    /// and computes the offsets of this generation's pairs.
+    fn prepare(&mut self, key: u64) {
+        let EngineNoise::Table { size } = self.settings.noise else {
+            return;
+        };
+        let table = self.table.get_or_insert_with(|| NoiseTable::new(key, size));
+        let stream = NoiseStream::new(key, self.generation);
+        let stratum = table.stratum(self.mu.len(), self.pairs);
+        self.offsets.clear();
+        self.offsets
+            .extend((0..self.pairs as u32).map(|k| table::offset(&stream, k, stratum)));
+    }
+
+    /// The noise of the generation drawn with `key` (after [`Engine::prepare`]).
+    fn source(&self, key: u64) -> Source<'_> {
+        Source::new(
+            self.table.as_ref(),
+            &self.offsets,
+            NoiseStream::new(key, self.generation),
+        )
     }
 
     /// Updates μ, σ and the moments from one coefficient pair per symmetric pair of the
@@ -461,7 +526,9 @@ impl Engine {
                 ));
             }
         }
-        let stream = NoiseStream::new(key, self.generation);
+        if self.offsets.len() != pairs {
+            self.prepare(key);
+        }
         let parallel = self.parallel();
         let decay = self.settings.weight_decay as f32;
         let multiplicative = self.settings.sigma == SigmaStep::Multiplicative;
@@ -476,6 +543,8 @@ impl Engine {
         // Pass 1: g and the σ step, one chunk of coordinates at a time; ε̃ₖ is half the
         // difference of the pair, read from `pop` or regenerated (the same bits).
         let mu = &self.mu[..];
+        let stream = NoiseStream::new(key, self.generation);
+        let source = Source::new(self.table.as_ref(), &self.offsets, stream);
         let gradient = |(c, ((g, s), part)): GradChunk<'_>| {
             let (n, r0) = (g.len(), c * CHUNK);
             let mu = &mu[r0..r0 + n];
@@ -486,6 +555,12 @@ impl Engine {
                 *s2 = s * s;
             }
             for (k, (&cm, &cs)) in coef_mu.iter().zip(coef_sigma).enumerate() {
+                if let Source::Table { values, offsets } = source {
+                    // ε̃ recomputed from the table slice: the bits of the stored pair.
+                    let z = &values[offsets[k] + r0..][..n];
+                    table::accumulate(z, mu, s, s2, cm, cs, acc_mu, acc_sigma);
+                    continue;
+                }
                 let (p, m): (&[f32], &[f32]) = match pop {
                     Some(pop) => (
                         &pop[2 * k * dim + r0..][..n],
@@ -493,7 +568,7 @@ impl Engine {
                     ),
                     None => {
                         let (p, m) = (&mut plus[..n], &mut minus[..n]);
-                        write_pair(&stream, k as u32, r0, mu, s, p, m);
+                        write_pair(&source, k as u32, r0, mu, s, p, m);
                         (p, m)
                     }
                 };
@@ -696,10 +771,36 @@ type AdamChunk<'a> = (((&'a mut [f32], &'a mut [f32]), &'a mut [f32]), &'a [f32]
 /// One chunk of pass 1 of `tell`: (chunk index, ((g, σ), partial sum of squares)).
 type GradChunk<'a> = (usize, ((&'a mut [f32], &'a mut [f32]), &'a mut f64));
 
-/// μ + σ⊙z and μ − σ⊙z for one chunk of one pair (z written to `plus` first).
+/// The normals of one generation: counters, or slices of the shared table.
+#[derive(Clone, Copy, Debug)]
+enum Source<'a> {
+    /// Philox normals of the generation's stream.
+    Counter(NoiseStream),
+    /// zₖᵢ = `values[offsets[k] + i]`.
+    Table {
+        values: &'a [f32],
+        offsets: &'a [usize],
+    },
+}
+
+impl<'a> Source<'a> {
+    /// Slices of `table` at `offsets` if there is a table, else the counters of `stream`.
+    fn new(table: Option<&'a NoiseTable>, offsets: &'a [usize], stream: NoiseStream) -> Self {
+        match table {
+            Some(table) => Source::Table {
+                values: table.values(),
+                offsets,
+            },
+            None => Source::Counter(stream),
+        }
+    }
+}
+
+/// μ + σ⊙z and μ − σ⊙z for one chunk of one pair (counter noise: z written to `plus`
+/// first).
 #[inline]
 fn write_pair(
-    stream: &NoiseStream,
+    source: &Source<'_>,
     pair: u32,
     start: usize,
     mu: &[f32],
@@ -707,11 +808,19 @@ fn write_pair(
     plus: &mut [f32],
     minus: &mut [f32],
 ) {
-    stream.fill(pair, start, plus);
-    for (((p, m), &mu), &s) in plus.iter_mut().zip(minus.iter_mut()).zip(mu).zip(sigma) {
-        let e = s * *p;
-        *p = mu + e;
-        *m = mu - e;
+    match *source {
+        Source::Counter(stream) => {
+            stream.fill(pair, start, plus);
+            for (((p, m), &mu), &s) in plus.iter_mut().zip(minus.iter_mut()).zip(mu).zip(sigma) {
+                let e = s * *p;
+                *p = mu + e;
+                *m = mu - e;
+            }
+        }
+        Source::Table { values, offsets } => {
+            let z = &values[offsets[pair as usize] + start..][..plus.len()];
+            table::write_pair(z, mu, sigma, plus, minus);
+        }
     }
 }
 
@@ -720,7 +829,7 @@ fn write_pair(
 #[derive(Clone, Copy, Debug)]
 pub struct Candidates<'a> {
     engine: &'a Engine,
-    stream: NoiseStream,
+    source: Source<'a>,
 }
 
 impl Candidates<'_> {
@@ -748,7 +857,7 @@ impl Candidates<'_> {
         assert!(index < self.len(), "candidate {index} of {}", self.len());
         assert_eq!(out.len(), self.dim(), "candidate buffer length");
         fill_candidate(
-            &self.stream,
+            &self.source,
             &self.engine.mu,
             &self.engine.sigma,
             index,
@@ -757,14 +866,18 @@ impl Candidates<'_> {
         );
     }
 
-    /// The generation's candidates as owned data ([`StreamedCandidates`]): μ, σ and the
-    /// noise stream, from which any candidate can be regenerated elsewhere.
+    /// The generation's candidates as owned data ([`StreamedCandidates`]): μ, σ, the
+    /// noise stream and the shared table (if any, shared, not copied), from which any
+    /// candidate can be regenerated elsewhere.
     pub fn to_owned(&self) -> StreamedCandidates {
+        let e = self.engine;
         StreamedCandidates {
-            mu: self.engine.mu.clone(),
-            sigma: self.engine.sigma.clone(),
-            stream: self.stream,
+            mu: e.mu.clone(),
+            sigma: e.sigma.clone(),
+            stream: NoiseStream::new(e.key.expect("asked"), e.generation),
             len: self.len(),
+            table: e.table.clone(),
+            offsets: e.offsets.clone(),
         }
     }
 }
@@ -774,7 +887,7 @@ impl Candidates<'_> {
 /// `sigma` are the same window, `start` a multiple of [`CHUNK`]: the arithmetic of every
 /// streamed candidate.
 fn fill_candidate(
-    stream: &NoiseStream,
+    source: &Source<'_>,
     mu: &[f32],
     sigma: &[f32],
     index: usize,
@@ -783,12 +896,22 @@ fn fill_candidate(
 ) {
     let pair = (index / 2) as u32;
     let minus = index % 2 == 1;
-    for (c, out) in out.chunks_mut(CHUNK).enumerate() {
-        let r = c * CHUNK..c * CHUNK + out.len();
-        stream.fill(pair, start + r.start, out);
-        for ((x, &mu), &s) in out.iter_mut().zip(&mu[r.clone()]).zip(&sigma[r]) {
-            let e = s * *x;
-            *x = if minus { mu - e } else { mu + e };
+    let sign = |mu: f32, e: f32| if minus { mu - e } else { mu + e };
+    match *source {
+        Source::Counter(stream) => {
+            for (c, out) in out.chunks_mut(CHUNK).enumerate() {
+                let r = c * CHUNK..c * CHUNK + out.len();
+                stream.fill(pair, start + r.start, out);
+                for ((x, &mu), &s) in out.iter_mut().zip(&mu[r.clone()]).zip(&sigma[r]) {
+                    *x = sign(mu, s * *x);
+                }
+            }
+        }
+        Source::Table { values, offsets } => {
+            let z = &values[offsets[pair as usize] + start..][..out.len()];
+            for (((x, &mu), &s), &z) in out.iter_mut().zip(mu).zip(sigma).zip(z) {
+                *x = sign(mu, s * z);
+            }
         }
     }
 }
@@ -804,6 +927,12 @@ pub struct StreamedCandidates {
     sigma: Vec<f32>,
     stream: NoiseStream,
     len: usize,
+    /// The shared table with table noise: written as its key and size, rebuilt when read.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    table: Option<NoiseTable>,
+    /// The table offsets of the pairs (derived from `stream` and the table).
+    #[serde(skip)]
+    offsets: Vec<usize>,
 }
 
 /// The serde form of [`StreamedCandidates`], checked when read back.
@@ -814,6 +943,8 @@ struct StreamedWire {
     sigma: Vec<f32>,
     stream: NoiseStream,
     len: usize,
+    #[serde(default)]
+    table: Option<NoiseTable>,
 }
 
 impl TryFrom<StreamedWire> for StreamedCandidates {
@@ -826,11 +957,25 @@ impl TryFrom<StreamedWire> for StreamedCandidates {
         if !w.len.is_multiple_of(2) || w.len / 2 > u32::MAX as usize {
             return Err(format!("streamed: len must be even (pairs), got {}", w.len));
         }
+        let pairs = w.len / 2;
+        let offsets = match &w.table {
+            Some(t) => {
+                let dim = w.mu.len();
+                table::check_size(t.len(), dim, pairs).map_err(|e| format!("streamed: {e}"))?;
+                let stratum = t.stratum(dim, pairs);
+                (0..pairs as u32)
+                    .map(|k| table::offset(&w.stream, k, stratum))
+                    .collect()
+            }
+            None => Vec::new(),
+        };
         Ok(StreamedCandidates {
             mu: w.mu,
             sigma: w.sigma,
             stream: w.stream,
             len: w.len,
+            table: w.table,
+            offsets,
         })
     }
 }
@@ -858,12 +1003,13 @@ impl StreamedCandidates {
     pub fn fill(&self, index: usize, out: &mut [f64]) {
         assert!(index < self.len, "candidate {index} of {}", self.len);
         assert_eq!(out.len(), self.dim(), "candidate buffer length");
+        let source = Source::new(self.table.as_ref(), &self.offsets, self.stream);
         let mut buf = [0f32; CHUNK];
         for (c, out) in out.chunks_mut(CHUNK).enumerate() {
             let r = c * CHUNK..c * CHUNK + out.len();
             let part = &mut buf[..out.len()];
             let (mu, sigma) = (&self.mu[r.clone()], &self.sigma[r.clone()]);
-            fill_candidate(&self.stream, mu, sigma, index, r.start, part);
+            fill_candidate(&source, mu, sigma, index, r.start, part);
             for (o, &x) in out.iter_mut().zip(part.iter()) {
                 *o = f64::from(x);
             }
@@ -891,7 +1037,7 @@ impl Candidates<'_> {
         {
             let r = c * CHUNK..c * CHUNK + p.len();
             write_pair(
-                &self.stream,
+                &self.source,
                 pair as u32,
                 r.start,
                 &mu[r.clone()],

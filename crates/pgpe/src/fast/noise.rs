@@ -262,6 +262,14 @@ impl NoiseStream {
         }
     }
 
+    /// The key and the generation.
+    pub fn parts(&self) -> (u64, u64) {
+        (
+            u64::from(self.key[0]) | (u64::from(self.key[1]) << 32),
+            self.generation,
+        )
+    }
+
     /// Fills `out` with zₖᵢ of pair k = `pair` for i = `start`, `start`+1, …; `start`
     /// must be a multiple of [`GROUP`].
     ///

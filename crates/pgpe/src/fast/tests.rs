@@ -384,17 +384,29 @@ fn identical_for_one_and_two_threads() {
         weight_decay: 0.01,
         ..plain(SigmaStep::Multiplicative)
     };
-    for settings in [EngineSettings::default(), adam(0.01), decayed_plain] {
+    let table = EngineSettings {
+        noise: EngineNoise::Table { size: 1 << 16 },
+        ..EngineSettings::default()
+    };
+    for settings in [EngineSettings::default(), adam(0.01), decayed_plain, table] {
         assert_eq!(run(1, settings), run(2, settings), "{settings:?}");
     }
 }
 
 #[test]
 fn materialised_equals_streamed() {
-    for (dim, popsize) in [(3, 6), (5000, 10)] {
+    let noises = [
+        EngineNoise::Counter,
+        EngineNoise::Table { size: 1 << 14 },
+    ];
+    for ((dim, popsize), noise) in [(3, 6), (5000, 10)]
+        .into_iter()
+        .flat_map(|cell| noises.map(|n| (cell, n)))
+    {
         let init = vec![1.0f32; dim];
         let settings = EngineSettings {
             weight_decay: 0.01,
+            noise,
             ..EngineSettings::default()
         };
         let mut a = Engine::new(settings, &init, 0.1, popsize / 2).unwrap();
@@ -420,6 +432,17 @@ fn materialised_equals_streamed() {
                 bits(&pop[(popsize - 2) * dim..(popsize - 1) * dim])
             );
             assert_eq!(bits(&m), bits(&pop[(popsize - 1) * dim..]));
+            // The owned generator, also through serde (the table rebuilt from its key).
+            let owned = cands.to_owned();
+            let sent: StreamedCandidates =
+                serde_json::from_str(&serde_json::to_string(&owned).unwrap()).unwrap();
+            assert_eq!(sent, owned);
+            let mut wide = vec![0.0f64; dim];
+            for g in [&owned, &sent] {
+                g.fill(popsize - 1, &mut wide);
+                let narrow: Vec<f32> = wide.iter().map(|&x| x as f32).collect();
+                assert_eq!(bits(&narrow), bits(&pop[(popsize - 1) * dim..]));
+            }
             let (cm, cs) = shaping.shape(&fa).unwrap();
             c.tell(None, cm, cs).unwrap();
             a.tell(Some(&pop), cm, cs).unwrap();
@@ -571,4 +594,84 @@ fn errors_name_fields_and_leave_state() {
         es.tell(None, &[0.0; 3], &[0.0; 3]),
         Err(Error::TellBeforeAsk)
     ));
+}
+
+#[test]
+fn table_noise_is_unbiased_on_a_linear_objective() {
+    // f(θ) = c·θ; with aₖ = (f₊ − f₋)/(2Kσ²) the step g = Σₖ aₖ ε̃ₖ has mean c (the true
+    // gradient) and per-coordinate variance (‖c‖² + cᵢ²)/K per generation. The table is
+    // small (8241 normals for 8 pairs of 50), so 4000 generations reuse every entry
+    // thousands of times.
+    let (dim, pairs, gens) = (50usize, 8usize, 4000usize);
+    let c: Vec<f64> = (0..dim).map(|i| ((i * 37 % 11) as f64 - 5.0) / 5.0).collect();
+    let settings = EngineSettings {
+        noise: EngineNoise::Table {
+            size: dim - 1 + pairs * table::MIN_STRATUM,
+        },
+        ..plain(SigmaStep::Additive)
+    };
+    let sigma = 0.5f32;
+    let mut es = Engine::new(settings, &vec![0.0; dim], sigma, pairs).unwrap();
+    let mut pop = es.new_population();
+    let (mut a, b) = (vec![0f32; pairs], vec![0f32; pairs]);
+    let mut mean = vec![0.0f64; dim];
+    let s2 = f64::from(sigma) * f64::from(sigma);
+    for key in 0..gens as u64 {
+        es.ask(key, &mut pop).unwrap();
+        for (a, rows) in a.iter_mut().zip(pop.chunks_exact(2 * dim)) {
+            let f = |row: &[f32]| -> f64 { row.iter().zip(&c).map(|(&x, c)| f64::from(x) * c).sum() };
+            *a = ((f(&rows[..dim]) - f(&rows[dim..])) / (2.0 * pairs as f64 * s2)) as f32;
+        }
+        let before = es.center().to_vec();
+        es.tell(Some(&pop), &a, &b).unwrap();
+        for ((m, &x), &x0) in mean.iter_mut().zip(es.center()).zip(&before) {
+            *m += f64::from(x - x0) / gens as f64;
+        }
+    }
+    assert_eq!(es.sigma(), vec![sigma; dim], "σ is not stepped (b = 0)");
+    let c2: f64 = c.iter().map(|c| c * c).sum();
+    let mut chi2 = 0.0;
+    for (m, c) in mean.iter().zip(&c) {
+        let se = ((c2 + c * c) / pairs as f64 / gens as f64).sqrt();
+        let z = (m - c) / se;
+        assert!(z.abs() < 4.5, "coordinate off by {z} standard errors");
+        chi2 += z * z;
+    }
+    // Σ z² over 50 coordinates: mean 50, sd 10 if the estimate is unbiased.
+    assert!(chi2 < 50.0 + 4.0 * 10.0, "χ² = {chi2}");
+}
+
+#[test]
+fn table_state_round_trips_without_the_table() {
+    let settings = EngineSettings {
+        noise: EngineNoise::Table { size: 1 << 15 },
+        ..EngineSettings::default()
+    };
+    let mut es = Engine::new(settings, &[0.5; 40], 0.1, 6).unwrap();
+    run_generations(&mut es, 3, 0.1, 4);
+    let json = serde_json::to_string(&es).unwrap();
+    assert!(json.len() < 4000, "the table is not written: {} bytes", json.len());
+    let mut back: Engine = serde_json::from_str(&json).unwrap();
+    run_generations(&mut es, 4, 0.1, 3);
+    run_generations(&mut back, 4, 0.1, 3);
+    assert_eq!(state_hash(&es), state_hash(&back));
+    // Read back between ask and tell: the offsets are recomputed.
+    let mut pop = es.new_population();
+    es.ask(8, &mut pop).unwrap();
+    let mut back: Engine = serde_json::from_str(&serde_json::to_string(&es).unwrap()).unwrap();
+    let (a, b) = ([0.1f32; 6], [0.01f32; 6]);
+    es.tell(Some(&pop), &a, &b).unwrap();
+    back.tell(None, &a, &b).unwrap();
+    assert_eq!(state_hash(&es), state_hash(&back));
+    // Counter noise writes neither field (older checkpoints read back unchanged).
+    let counter = Engine::new(EngineSettings::default(), &[0.5; 4], 0.1, 2).unwrap();
+    let json = serde_json::to_string(&counter).unwrap();
+    assert!(!json.contains("table") && !json.contains("noise"), "{json}");
+    // Too small a table is refused, naming the field.
+    let small = EngineSettings {
+        noise: EngineNoise::Table { size: 1000 },
+        ..EngineSettings::default()
+    };
+    let err = Engine::new(small, &[0.5; 4], 0.1, 2).unwrap_err().to_string();
+    assert!(err.contains("table_size"), "{err}");
 }

@@ -19,6 +19,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{check_non_negative, check_positive, check_range};
+use crate::fast::table::{self, MAX_TABLE_SIZE};
 use crate::strategy::MAX_POPSIZE;
 use crate::{Error, Result};
 
@@ -126,7 +127,7 @@ pub enum Numbers {
     #[default]
     F64,
     /// μ, σ and the candidates in f32 (the peers' dtype: half the memory traffic); needs
-    /// `noise = "counter"`.
+    /// `noise = "counter"` or `"table"`.
     F32,
 }
 
@@ -141,6 +142,12 @@ pub enum Noise {
     /// every normal is a pure function of (key, pair, coordinate), so a candidate can be
     /// regenerated anywhere from a few numbers.
     Counter,
+    /// Slices of one shared table of `table_size` normals (OpenAI-ES), drawn with the
+    /// counter sampler from the key of the first generation; each pair reads the table at
+    /// an offset keyed by the generation's draw (see [`crate::fast::table`]: a memory read
+    /// per coordinate instead of a normal, the candidates of a generation overlapping in
+    /// about K·N/T of their entries). Needs `numbers = "f32"`.
+    Table,
 }
 
 /// How the candidates of `numbers = "f32"` reach the evaluator.
@@ -275,6 +282,11 @@ pub struct PgpeConfig {
     pub numbers: Numbers,
     /// The source of the normals (default: stream, the caller's generator).
     pub noise: Noise,
+    /// Normals in the shared table of `noise = "table"` (default: 64·K·N rounded up to a
+    /// power of two within [2²⁰, 2²⁵], see [`table::default_size`]; at least
+    /// dim − 1 + 1024·pairs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub table_size: Option<usize>,
     /// Materialised or streamed candidates (default: materialised; streamed needs
     /// `numbers = "f32"`).
     pub population: PopulationMode,
@@ -309,6 +321,7 @@ impl Default for PgpeConfig {
             reuse_max_weight: None,
             numbers: Numbers::F64,
             noise: Noise::Stream,
+            table_size: None,
             population: PopulationMode::Materialised,
         }
     }
@@ -336,6 +349,13 @@ impl PgpeConfig {
     /// ClipUp's v_max: `max_speed`, or 2·`learning_rate`.
     pub fn clipup_max_speed(&self) -> f64 {
         self.max_speed.unwrap_or(2.0 * self.learning_rate)
+    }
+
+    /// The size of the shared table of `noise = "table"` for `dim` parameters:
+    /// `table_size` or [`table::default_size`].
+    pub fn table_size_for(&self, dim: usize) -> usize {
+        self.table_size
+            .unwrap_or_else(|| table::default_size(dim.max(1), self.samples / 2))
     }
 
     /// σ_init for `dim` parameters: `search_radius`/√dim, or `sigma_init`.
@@ -468,11 +488,28 @@ impl PgpeConfig {
                 "streamed needs numbers = \"f32\" (the f32 engine regenerates its candidates)",
             ));
         }
+        if let Some(size) = self.table_size {
+            if self.noise != Noise::Table {
+                return Err(Error::invalid(
+                    "table_size",
+                    "is only used with noise = \"table\"",
+                ));
+            }
+            if size == 0 || size > MAX_TABLE_SIZE {
+                return Err(Error::invalid(
+                    "table_size",
+                    format!("must lie in [1, 2³¹], got {size}"),
+                ));
+            }
+        }
+        if self.noise == Noise::Table && self.numbers != Numbers::F32 {
+            return Err(Error::invalid("noise", "table needs numbers = \"f32\""));
+        }
         if self.numbers == Numbers::F32 {
-            if self.noise != Noise::Counter {
+            if self.noise == Noise::Stream {
                 return Err(Error::invalid(
                     "numbers",
-                    "f32 needs noise = \"counter\" (the f32 engine regenerates its noise)",
+                    "f32 needs noise = \"counter\" or \"table\" (the f32 engine regenerates its noise)",
                 ));
             }
             if self.sampling != Sampling::Symmetric {
@@ -528,6 +565,7 @@ struct Wire {
     reuse_max_weight: Option<f64>,
     numbers: Option<Numbers>,
     noise: Option<Noise>,
+    table_size: Option<usize>,
     population: Option<PopulationMode>,
 }
 
@@ -591,7 +629,8 @@ impl TryFrom<Wire> for PgpeConfig {
             max_speed,
             sigma_max,
             sigma_max_change,
-            reuse_max_weight
+            reuse_max_weight,
+            table_size
         );
         Ok(c)
     }
@@ -712,6 +751,31 @@ mod tests {
                     ..PgpeConfig::default()
                 },
                 "momentum",
+            ),
+            (
+                PgpeConfig {
+                    noise: Noise::Table,
+                    ..PgpeConfig::default()
+                },
+                "noise",
+            ),
+            (
+                PgpeConfig {
+                    table_size: Some(1 << 20),
+                    numbers: Numbers::F32,
+                    noise: Noise::Counter,
+                    ..PgpeConfig::default()
+                },
+                "table_size",
+            ),
+            (
+                PgpeConfig {
+                    table_size: Some(0),
+                    numbers: Numbers::F32,
+                    noise: Noise::Table,
+                    ..PgpeConfig::default()
+                },
+                "table_size",
             ),
         ];
         for (c, field) in cases {

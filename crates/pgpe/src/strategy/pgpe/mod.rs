@@ -73,7 +73,7 @@ pub(crate) use update::LikelihoodUpdate;
 use super::kernels::Scale;
 use super::{Population, Strategy, StrategyStats, check_returns, supersym};
 use crate::fast::noise::{CHUNK, NoiseStream};
-use crate::fast::{Candidates, CenterStep, Engine, EngineSettings, SigmaStep};
+use crate::fast::{Candidates, CenterStep, Engine, EngineNoise, EngineSettings, SigmaStep};
 use crate::rng::standard_normal;
 use crate::{Error, Result};
 
@@ -385,7 +385,8 @@ impl Pgpe {
         let dim = self.mu.len();
         let stream = match self.config.noise {
             Noise::Counter => Some(NoiseStream::new(rng.next_u64(), self.generation)),
-            Noise::Stream => None,
+            // The table is f32 only (refused by the validation).
+            Noise::Stream | Noise::Table => None,
         };
         let group = self.config.group();
         pop.resize(self.config.samples, dim);
@@ -449,6 +450,12 @@ impl F32 {
             sigma_min: config.sigma_min,
             sigma_max: config.sigma_max.unwrap_or(f64::INFINITY),
             sigma_max_change: config.sigma_max_change,
+            noise: match config.noise {
+                Noise::Table => EngineNoise::Table {
+                    size: config.table_size_for(init.len()),
+                },
+                Noise::Stream | Noise::Counter => EngineNoise::Counter,
+            },
         };
         let init: Vec<f32> = init.iter().map(|&x| x as f32).collect();
         let pairs = config.samples / 2;
