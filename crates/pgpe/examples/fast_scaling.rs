@@ -21,7 +21,8 @@ const POPSIZES: [usize; 3] = [16, 64, 256];
 
 /// Median ask + tell seconds of one (N, P) cell.
 fn gen_seconds(n: usize, p: usize) -> f64 {
-    let mut es = Pgpe::new(optimizer_config(p, Noise::Counter), vec![1.0; n], None).expect("valid settings");
+    let mut es =
+        Pgpe::new(optimizer_config(p, Noise::Counter), vec![1.0; n], None).expect("valid settings");
     let mut rng = pgpe::rng::rng_from_seed(0);
     let mut pop = vec![0f32; n * p];
     let mut fit = vec![0.0; p];

@@ -256,13 +256,7 @@ pub fn optimizer_config(p: usize, noise: Noise) -> PgpeConfig {
 ///
 /// Errors: [`Error::InvalidConfig`] for `dim` 0, a popsize the strategy refuses, or
 /// `noise = stream` (the f32 engine needs counter or table noise).
-pub fn time_optimizer(
-    n: usize,
-    p: usize,
-    mode: Mode,
-    noise: Noise,
-    reps: Reps,
-) -> Result<Timing> {
+pub fn time_optimizer(n: usize, p: usize, mode: Mode, noise: Noise, reps: Reps) -> Result<Timing> {
     if n == 0 {
         return Err(Error::invalid("dim", "must be at least 1"));
     }

@@ -268,6 +268,23 @@ mod tests {
         let back: Population = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
         assert_eq!(back, p);
         assert!(back.action_noise().is_none());
+        // a streamed population of table noise travels as μ, σ, the key and the table's
+        // key and size; the reader rebuilds the table and writes the same candidates
+        let settings = crate::fast::EngineSettings {
+            noise: crate::fast::EngineNoise::Table { size: 1 << 13 },
+            ..crate::fast::EngineSettings::default()
+        };
+        let mut engine = crate::fast::Engine::new(settings, &[0.5; 7], 0.1, 3).unwrap();
+        let mut streamed = Population::new();
+        streamed.set_streamed(engine.ask_streamed(11).to_owned());
+        let text = serde_json::to_string(&streamed).unwrap();
+        assert!(text.len() < 1000, "{text}");
+        let back: Population = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, streamed);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for i in 0..6 {
+            assert_eq!(back.candidate(i, &mut a), streamed.candidate(i, &mut b));
+        }
         // an empty population of dimension 0 is fine
         let empty: Population =
             serde_json::from_str(r#"{"dim":0,"params":[],"action_noise":null}"#).unwrap();

@@ -480,6 +480,9 @@ impl Engine {
         self.offsets.clear();
         self.offsets
             .extend((0..self.pairs as u32).map(|k| table::offset(&stream, k, stratum)));
+        if self.pairs * self.mu.len() <= table::TOUCH_MAX {
+            std::hint::black_box(table::touch(table.values(), &self.offsets, self.mu.len()));
+        }
     }
 
     /// The noise of the generation drawn with `key` (after [`Engine::prepare`]).

@@ -155,6 +155,21 @@ impl NoiseTable {
     }
 }
 
+/// The largest generation (pairs × dim) whose slices [`touch`] loads ahead: 2¹⁶ normals
+/// (256 KiB, within a core's L2); larger slices stream through the hardware prefetcher.
+pub const TOUCH_MAX: usize = 1 << 16;
+
+/// Reads one value per 64-byte line of every slice (`dim` values at each offset) and
+/// returns their sum: independent loads, so the cache misses of a small generation
+/// overlap instead of stalling pair after pair (measured at 100 × 100: see
+/// docs/performance.md).
+pub fn touch(values: &[f32], offsets: &[usize], dim: usize) -> f32 {
+    offsets
+        .iter()
+        .flat_map(|&o| values[o..o + dim].iter().step_by(16))
+        .sum()
+}
+
 /// The offset oₖ of pair `pair` in a generation's `stream`, given the stratum width W.
 #[inline]
 pub fn offset(stream: &NoiseStream, pair: u32, stratum: usize) -> usize {
@@ -194,7 +209,13 @@ fn accumulate_kernel(
     acc_sigma: &mut [f32],
 ) {
     let n = acc_mu.len();
-    let (z, mu, sigma, s2, acc_sigma) = (&z[..n], &mu[..n], &sigma[..n], &s2[..n], &mut acc_sigma[..n]);
+    let (z, mu, sigma, s2, acc_sigma) = (
+        &z[..n],
+        &mu[..n],
+        &sigma[..n],
+        &s2[..n],
+        &mut acc_sigma[..n],
+    );
     for i in 0..n {
         let d = sigma[i] * z[i];
         let e = ((mu[i] + d) - (mu[i] - d)) * 0.5;
@@ -330,7 +351,12 @@ mod tests {
 
     #[test]
     fn one_thread_and_two_build_the_same_table() {
-        let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+        let pool = |n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .unwrap()
+        };
         let a = pool(1).install(|| NoiseTable::new(7, 10 * CHUNK + 3));
         let b = pool(2).install(|| NoiseTable::new(7, 10 * CHUNK + 3));
         let bits = |t: &NoiseTable| t.values().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
@@ -364,11 +390,13 @@ mod tests {
         let sigma: Vec<f32> = (0..1000).map(|i| 0.01 + (i % 13) as f32 * 0.1).collect();
         let s2: Vec<f32> = sigma.iter().map(|s| s * s).collect();
         let bits = |x: &[f32]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-        let (mut p1, mut m1, mut p2, mut m2) = ([0f32; 1000], [0f32; 1000], [0f32; 1000], [0f32; 1000]);
+        let (mut p1, mut m1, mut p2, mut m2) =
+            ([0f32; 1000], [0f32; 1000], [0f32; 1000], [0f32; 1000]);
         write_pair(z, &mu, &sigma, &mut p1, &mut m1);
         pair_kernel(z, &mu, &sigma, &mut p2, &mut m2);
         assert_eq!((bits(&p1), bits(&m1)), (bits(&p2), bits(&m2)));
-        let (mut a1, mut b1, mut a2, mut b2) = ([0.5f32; 1000], [0f32; 1000], [0.5f32; 1000], [0f32; 1000]);
+        let (mut a1, mut b1, mut a2, mut b2) =
+            ([0.5f32; 1000], [0f32; 1000], [0.5f32; 1000], [0f32; 1000]);
         accumulate(z, &mu, &sigma, &s2, 0.3, -0.7, &mut a1, &mut b1);
         accumulate_kernel(z, &mu, &sigma, &s2, 0.3, -0.7, &mut a2, &mut b2);
         assert_eq!((bits(&a1), bits(&b1)), (bits(&a2), bits(&b2)));
@@ -393,7 +421,9 @@ mod tests {
     #[test]
     fn sizes_are_checked_naming_the_field() {
         assert!(check_size(100 + 2 * 1024, 101, 2).is_ok());
-        let err = check_size(100 + 2 * 1024 - 1, 101, 2).unwrap_err().to_string();
+        let err = check_size(100 + 2 * 1024 - 1, 101, 2)
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("table_size"), "{err}");
         assert!(check_size(MAX_TABLE_SIZE + 1, 1, 1).is_err());
     }

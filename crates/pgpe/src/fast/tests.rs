@@ -395,10 +395,7 @@ fn identical_for_one_and_two_threads() {
 
 #[test]
 fn materialised_equals_streamed() {
-    let noises = [
-        EngineNoise::Counter,
-        EngineNoise::Table { size: 1 << 14 },
-    ];
+    let noises = [EngineNoise::Counter, EngineNoise::Table { size: 1 << 14 }];
     for ((dim, popsize), noise) in [(3, 6), (5000, 10)]
         .into_iter()
         .flat_map(|cell| noises.map(|n| (cell, n)))
@@ -603,7 +600,9 @@ fn table_noise_is_unbiased_on_a_linear_objective() {
     // small (8241 normals for 8 pairs of 50), so 4000 generations reuse every entry
     // thousands of times.
     let (dim, pairs, gens) = (50usize, 8usize, 4000usize);
-    let c: Vec<f64> = (0..dim).map(|i| ((i * 37 % 11) as f64 - 5.0) / 5.0).collect();
+    let c: Vec<f64> = (0..dim)
+        .map(|i| ((i * 37 % 11) as f64 - 5.0) / 5.0)
+        .collect();
     let settings = EngineSettings {
         noise: EngineNoise::Table {
             size: dim - 1 + pairs * table::MIN_STRATUM,
@@ -619,7 +618,8 @@ fn table_noise_is_unbiased_on_a_linear_objective() {
     for key in 0..gens as u64 {
         es.ask(key, &mut pop).unwrap();
         for (a, rows) in a.iter_mut().zip(pop.chunks_exact(2 * dim)) {
-            let f = |row: &[f32]| -> f64 { row.iter().zip(&c).map(|(&x, c)| f64::from(x) * c).sum() };
+            let f =
+                |row: &[f32]| -> f64 { row.iter().zip(&c).map(|(&x, c)| f64::from(x) * c).sum() };
             *a = ((f(&rows[..dim]) - f(&rows[dim..])) / (2.0 * pairs as f64 * s2)) as f32;
         }
         let before = es.center().to_vec();
@@ -650,7 +650,11 @@ fn table_state_round_trips_without_the_table() {
     let mut es = Engine::new(settings, &[0.5; 40], 0.1, 6).unwrap();
     run_generations(&mut es, 3, 0.1, 4);
     let json = serde_json::to_string(&es).unwrap();
-    assert!(json.len() < 4000, "the table is not written: {} bytes", json.len());
+    assert!(
+        json.len() < 4000,
+        "the table is not written: {} bytes",
+        json.len()
+    );
     let mut back: Engine = serde_json::from_str(&json).unwrap();
     run_generations(&mut es, 4, 0.1, 3);
     run_generations(&mut back, 4, 0.1, 3);
@@ -672,6 +676,8 @@ fn table_state_round_trips_without_the_table() {
         noise: EngineNoise::Table { size: 1000 },
         ..EngineSettings::default()
     };
-    let err = Engine::new(small, &[0.5; 4], 0.1, 2).unwrap_err().to_string();
+    let err = Engine::new(small, &[0.5; 4], 0.1, 2)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("table_size"), "{err}");
 }
