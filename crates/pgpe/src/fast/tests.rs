@@ -595,11 +595,12 @@ fn errors_name_fields_and_leave_state() {
 
 #[test]
 fn table_noise_is_unbiased_on_a_linear_objective() {
-    // f(θ) = c·θ; with aₖ = (f₊ − f₋)/(2Kσ²) the step g = Σₖ aₖ ε̃ₖ has mean c (the true
-    // gradient) and per-coordinate variance (‖c‖² + cᵢ²)/K per generation. The table is
-    // small (8241 normals for 8 pairs of 50), so 4000 generations reuse every entry
-    // thousands of times.
-    let (dim, pairs, gens) = (50usize, 8usize, 4000usize);
+    // f(θ) = c·θ; with aₖ = (f₊ − f₋)/(2Kσ²) the step g = Σₖ aₖ ε̃ₖ has mean c, the true
+    // gradient. The tables are small (8241 normals for 8 pairs of 50: each run of 50
+    // generations reads 20000 normals from them), so the steps of one run are not
+    // independent: the standard error is taken between 80 runs, each with its own table
+    // (drawn from its first key), and the mean step matches c within it.
+    let (dim, pairs, gens, runs) = (50usize, 8usize, 50usize, 80usize);
     let c: Vec<f64> = (0..dim)
         .map(|i| ((i * 37 % 11) as f64 - 5.0) / 5.0)
         .collect();
@@ -610,35 +611,43 @@ fn table_noise_is_unbiased_on_a_linear_objective() {
         ..plain(SigmaStep::Additive)
     };
     let sigma = 0.5f32;
-    let mut es = Engine::new(settings, &vec![0.0; dim], sigma, pairs).unwrap();
-    let mut pop = es.new_population();
-    let (mut a, b) = (vec![0f32; pairs], vec![0f32; pairs]);
-    let mut mean = vec![0.0f64; dim];
     let s2 = f64::from(sigma) * f64::from(sigma);
-    for key in 0..gens as u64 {
-        es.ask(key, &mut pop).unwrap();
-        for (a, rows) in a.iter_mut().zip(pop.chunks_exact(2 * dim)) {
-            let f =
-                |row: &[f32]| -> f64 { row.iter().zip(&c).map(|(&x, c)| f64::from(x) * c).sum() };
-            *a = ((f(&rows[..dim]) - f(&rows[dim..])) / (2.0 * pairs as f64 * s2)) as f32;
+    let f = |row: &[f32]| -> f64 { row.iter().zip(&c).map(|(&x, c)| f64::from(x) * c).sum() };
+    let (mut a, b) = (vec![0f32; pairs], vec![0f32; pairs]);
+    let (mut sum, mut sum_sq) = (vec![0.0f64; dim], vec![0.0f64; dim]);
+    for run in 0..runs as u64 {
+        let mut es = Engine::new(settings, &vec![0.0; dim], sigma, pairs).unwrap();
+        let mut pop = es.new_population();
+        let mut mean = vec![0.0f64; dim];
+        for g in 0..gens as u64 {
+            es.ask(run << 32 | g, &mut pop).unwrap();
+            for (a, rows) in a.iter_mut().zip(pop.chunks_exact(2 * dim)) {
+                *a = ((f(&rows[..dim]) - f(&rows[dim..])) / (2.0 * pairs as f64 * s2)) as f32;
+            }
+            let before = es.center().to_vec();
+            es.tell(Some(&pop), &a, &b).unwrap();
+            for ((m, &x), &x0) in mean.iter_mut().zip(es.center()).zip(&before) {
+                *m += f64::from(x - x0) / gens as f64;
+            }
         }
-        let before = es.center().to_vec();
-        es.tell(Some(&pop), &a, &b).unwrap();
-        for ((m, &x), &x0) in mean.iter_mut().zip(es.center()).zip(&before) {
-            *m += f64::from(x - x0) / gens as f64;
+        assert_eq!(es.sigma(), vec![sigma; dim], "σ is not stepped (b = 0)");
+        for ((s, q), m) in sum.iter_mut().zip(sum_sq.iter_mut()).zip(&mean) {
+            *s += m;
+            *q += m * m;
         }
     }
-    assert_eq!(es.sigma(), vec![sigma; dim], "σ is not stepped (b = 0)");
-    let c2: f64 = c.iter().map(|c| c * c).sum();
+    let r = runs as f64;
     let mut chi2 = 0.0;
-    for (m, c) in mean.iter().zip(&c) {
-        let se = ((c2 + c * c) / pairs as f64 / gens as f64).sqrt();
-        let z = (m - c) / se;
+    for ((s, q), c) in sum.iter().zip(&sum_sq).zip(&c) {
+        let mean = s / r;
+        let se = ((q / r - mean * mean) * r / (r - 1.0) / r).sqrt();
+        let z = (mean - c) / se;
         assert!(z.abs() < 4.5, "coordinate off by {z} standard errors");
         chi2 += z * z;
     }
-    // Σ z² over 50 coordinates: mean 50, sd 10 if the estimate is unbiased.
-    assert!(chi2 < 50.0 + 4.0 * 10.0, "χ² = {chi2}");
+    // Σ z² over 50 coordinates (t with 79 degrees of freedom): mean ≈ 51, sd ≈ 10.5
+    // when the estimate is unbiased.
+    assert!(chi2 < 95.0, "χ² = {chi2}");
 }
 
 #[test]

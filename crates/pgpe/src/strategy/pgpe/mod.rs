@@ -51,6 +51,9 @@
 //! generator, and zₖᵢ is the Philox normal of (key, generation, direction k, coordinate i)
 //! ([`NoiseStream`]), in f64 as in f32: a candidate is then a pure function of (μ, σ, key,
 //! generation, index).
+//! With `noise = "table"` (f32 only) zₖ is a slice of one shared table of normals drawn
+//! from the first generation's key, at an offset keyed by (key, generation, k)
+//! ([`crate::fast::table`]).
 //!
 //! ## References
 //! 1. F. Sehnke, C. Osendorfer, T. Rückstieß, A. Graves, J. Peters, J. Schmidhuber,
