@@ -35,6 +35,9 @@
 //! (see [`noise`]). `tell` uses the key of the last `ask`. Keeping the generation in the
 //! counter costs nothing and keeps generations apart even when a caller passes the same
 //! key every time (a fixed key reproduces the former seeded streams bit for bit).
+//! With [`EngineNoise::Table`] zₖ is instead a slice of one shared table of normals,
+//! drawn at the first `ask` from its key, at an offset keyed by (key, generation, k)
+//! (see [`table`]: a memory read per coordinate instead of a normal draw).
 //!
 //! **Two ways to hold the population**, the same numbers bit for bit:
 //! - *materialised*: [`Engine::ask`] fills a caller-owned contiguous `popsize × dim`
@@ -464,6 +467,7 @@ impl Engine {
         self.key = Some(key);
         Candidates {
             engine: self,
+            stream: NoiseStream::new(key, self.generation),
             source: self.source(key),
         }
     }
@@ -498,7 +502,9 @@ impl Engine {
     /// last ask (either mode): aₖ = `coef_mu[k]`, bₖ = `coef_sigma[k]` in the module's
     /// equations. With `Some(pop)` the pairs are read from `pop`, which must be the
     /// unmodified matrix of the last [`Engine::ask`]; with `None` they are regenerated
-    /// from the noise counters — the same bits either way (reading is cheaper).
+    /// from the noise counters — the same bits either way (reading is cheaper). With
+    /// table noise the pairs are always recomputed from the table's slices (one read
+    /// instead of two; the same bits), `pop` only checked for its length.
     ///
     /// Errors (the state is then unchanged): [`Error::TellBeforeAsk`];
     /// [`Error::BatchMismatch`] if `pop` has the wrong length; [`Error::InvalidConfig`]
@@ -832,6 +838,7 @@ fn write_pair(
 #[derive(Clone, Copy, Debug)]
 pub struct Candidates<'a> {
     engine: &'a Engine,
+    stream: NoiseStream,
     source: Source<'a>,
 }
 
@@ -877,7 +884,7 @@ impl Candidates<'_> {
         StreamedCandidates {
             mu: e.mu.clone(),
             sigma: e.sigma.clone(),
-            stream: NoiseStream::new(e.key.expect("asked"), e.generation),
+            stream: self.stream,
             len: self.len(),
             table: e.table.clone(),
             offsets: e.offsets.clone(),
