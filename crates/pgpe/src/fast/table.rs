@@ -259,7 +259,8 @@ pub fn write_pair(z: &[f32], mu: &[f32], sigma: &[f32], plus: &mut [f32], minus:
     pair_kernel(z, mu, sigma, plus, minus);
 }
 
-/// One pair's terms of `tell` for one chunk (see [`accumulate_kernel`]); dispatched as
+/// One pair's terms of `tell` for one chunk: with ε̃ = ((μ + σz) − (μ − σz))/2, `acc_mu` += a·ε̃
+/// and `acc_sigma` += b·(ε̃² − σ²) (`s2` = σ²); dispatched as
 /// [`write_pair`].
 #[allow(clippy::too_many_arguments)]
 #[inline]
