@@ -480,10 +480,9 @@ impl Engine {
         };
         let table = self.table.get_or_insert_with(|| NoiseTable::new(key, size));
         let stream = NoiseStream::new(key, self.generation);
-        let stratum = table.stratum(self.mu.len(), self.pairs);
         self.offsets.clear();
         self.offsets
-            .extend((0..self.pairs as u32).map(|k| table::offset(&stream, k, stratum)));
+            .extend(table.offsets(&stream, self.mu.len(), self.pairs));
         if self.pairs * self.mu.len() <= table::TOUCH_MAX {
             std::hint::black_box(table::touch(table.values(), &self.offsets, self.mu.len()));
         }
@@ -972,10 +971,7 @@ impl TryFrom<StreamedWire> for StreamedCandidates {
             Some(t) => {
                 let dim = w.mu.len();
                 table::check_size(t.len(), dim, pairs).map_err(|e| format!("streamed: {e}"))?;
-                let stratum = t.stratum(dim, pairs);
-                (0..pairs as u32)
-                    .map(|k| table::offset(&w.stream, k, stratum))
-                    .collect()
+                t.offsets(&w.stream, dim, pairs).collect()
             }
             None => Vec::new(),
         };

@@ -153,6 +153,18 @@ impl NoiseTable {
     pub fn stratum(&self, dim: usize, pairs: usize) -> usize {
         (self.len() + 1 - dim) / pairs
     }
+
+    /// The offsets o₀ … o_{K−1} of the `pairs` pairs of `dim` coordinates of the
+    /// generation of `stream` (see [`offset`]).
+    pub fn offsets(
+        &self,
+        stream: &NoiseStream,
+        dim: usize,
+        pairs: usize,
+    ) -> impl Iterator<Item = usize> {
+        let stratum = self.stratum(dim, pairs);
+        (0..pairs as u32).map(move |k| offset(stream, k, stratum))
+    }
 }
 
 /// The largest generation (pairs × dim) whose slices [`touch`] loads ahead: 2¹⁶ normals
