@@ -1,7 +1,8 @@
 //! # The arms of a bbob run: named strategies, built in or from a TOML file
 //!
 //! Built in (`--strategy pgpe,clipup,snes`): `pgpe` (the paper's PGPE, symmetric
-//! sampling), `clipup` (the `clipup` preset), `supersym` (the paper's PGPE with
+//! sampling), `clipup` (the `clipup` preset), `clipup-sigma` (the same with
+//! `step_scale = "sigma"`: ClipUp's α and v_max in units of mean(σ)/σ_init), `supersym` (the paper's PGPE with
 //! super-symmetric sampling, 4 samples per generation), `snes` (separable NES at its
 //! published defaults), `cmaes` (CMA-ES at the tutorial's defaults, σ₀ = 1), `es` (ES Original), `es-derandom` (ES Derandom), `spsa` (SPSA
 //! Original). Each at the library's defaults: nothing is tuned for bbob.
@@ -17,7 +18,8 @@
 use serde::{Deserialize, Serialize};
 
 use pgpe::strategy::{
-    CmaEsConfig, EsConfig, PgpeConfig, PgpeSampling, Preset, SnesConfig, SpsaConfig, StrategyConfig,
+    CmaEsConfig, EsConfig, PgpeConfig, PgpeSampling, Preset, SnesConfig, SpsaConfig, StepScale,
+    StrategyConfig,
 };
 use pgpe::{Error, Result};
 
@@ -35,11 +37,13 @@ pub struct BbobArm {
 }
 
 /// The built-in arm names.
-pub const BUILT_IN: [&str; 7] = [
+pub const BUILT_IN: [&str; 9] = [
     "pgpe",
     "clipup",
+    "clipup-sigma",
     "supersym",
     "snes",
+    "cmaes",
     "es",
     "es-derandom",
     "spsa",
@@ -50,6 +54,10 @@ pub fn built_in(name: &str) -> Option<BbobArm> {
     let strategy = match name {
         "pgpe" => StrategyConfig::Pgpe(PgpeConfig::default()),
         "clipup" => StrategyConfig::Pgpe(Preset::ClipUp.config()),
+        "clipup-sigma" => StrategyConfig::Pgpe(PgpeConfig {
+            step_scale: StepScale::Sigma,
+            ..Preset::ClipUp.config()
+        }),
         "supersym" => StrategyConfig::Pgpe(PgpeConfig {
             sampling: PgpeSampling::SuperSymmetric,
             samples: 4,

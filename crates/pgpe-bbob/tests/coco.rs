@@ -159,7 +159,7 @@ fn cocopp_reads(folder: &Path) {
 }
 
 #[test]
-fn pgpe_and_snes_solve_the_5d_sphere_on_every_default_instance() {
+fn pgpe_clipup_sigma_and_snes_solve_the_5d_sphere_on_every_default_instance() {
     let _g = lock();
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().canonicalize().unwrap();
@@ -168,7 +168,13 @@ fn pgpe_and_snes_solve_the_5d_sphere_on_every_default_instance() {
             max: 0,
             ipop: false,
         },
-        ..config("1", "5", DEFAULT_INSTANCES, 10_000, &["pgpe", "snes"])
+        ..config(
+            "1",
+            "5",
+            DEFAULT_INSTANCES,
+            10_000,
+            &["pgpe", "clipup-sigma", "snes"],
+        )
     };
     run_all(&cfg, &out);
     for job in cfg.jobs() {

@@ -3,7 +3,9 @@
 //! `cargo bench -p pgpe --bench kernels`. The sampler group compares, per f32 normal,
 //! rand_distr's Ziggurat on ChaCha8 (the project's generator) with the counter-based
 //! Philox4x32-10 + inverse-CDF sampler of `pgpe::fast::noise` (dispatched to AVX2 /
-//! AVX-512 when available, and its portable baseline-x86-64 build).
+//! AVX-512 when available, and its portable baseline-x86-64 build). The ranks group
+//! compares `Ranks::of` (integer keys sorted) with the comparison sort it replaced
+//! (indices sorted with a `total_cmp` closure).
 
 use std::hint::black_box;
 
@@ -11,6 +13,7 @@ use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use pgpe::fast::noise::{CHUNK, NoiseStream};
 use pgpe::fast::shaping::RankShaping;
 use pgpe::fast::{Engine, EngineSettings};
+use pgpe::strategy::shaping::Ranks;
 use rand_distr::{Distribution, StandardNormal};
 
 fn sampler(c: &mut Criterion) {
@@ -65,6 +68,36 @@ fn generation(c: &mut Criterion) {
     g.finish();
 }
 
+fn ranks(c: &mut Criterion) {
+    let mut g = c.benchmark_group("ranks");
+    for p in [100usize, 256, 1000] {
+        // distinct returns in a scrambled order, as a generation's are
+        let returns: Vec<f64> = (0..p)
+            .map(|i| ((i * 7919) % p) as f64 * 0.37 - 11.0)
+            .collect();
+        let mut ranks = Ranks::default();
+        g.bench_function(format!("ranks_{p}"), |b| {
+            b.iter(|| black_box(ranks.of(black_box(&returns))[0]))
+        });
+        let (mut order, mut out) = (Vec::<u32>::new(), vec![0u32; p]);
+        g.bench_function(format!("closure_sort_{p}"), |b| {
+            b.iter(|| {
+                let r = black_box(&returns);
+                order.clear();
+                order.extend(0..p as u32);
+                order.sort_unstable_by(|&a, &b| {
+                    r[a as usize].total_cmp(&r[b as usize]).then(a.cmp(&b))
+                });
+                for (rank, &i) in order.iter().enumerate() {
+                    out[i as usize] = rank as u32;
+                }
+                black_box(out[0])
+            })
+        });
+    }
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default()
@@ -72,6 +105,6 @@ criterion_group! {
         .sample_size(20)
         .warm_up_time(std::time::Duration::from_millis(300))
         .measurement_time(std::time::Duration::from_secs(1));
-    targets = sampler, generation
+    targets = sampler, generation, ranks
 }
 criterion_main!(benches);

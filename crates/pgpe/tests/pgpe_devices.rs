@@ -7,7 +7,7 @@
 use pgpe::rng::{Rng, rng_from_seed};
 use pgpe::strategy::{
     Baseline, Noise, Numbers, Optimizer, Pgpe, PgpeConfig, PgpeSampling, Population, Preset,
-    Reduction, Shaping, SigmaUpdate, Strategy,
+    Reduction, Shaping, SigmaUpdate, StepScale, Strategy,
 };
 
 fn close(a: &[f64], b: &[f64], tol: f64) {
@@ -61,6 +61,47 @@ fn clipup_preset_first_step_by_hand() {
         .collect();
     close(p.center(), &want, 1e-14);
     assert_eq!(p.sigma(), &sigma[..]);
+}
+
+#[test]
+fn clipup_in_units_of_sigma_steps_by_mean_sigma_over_sigma_init() {
+    // While σ = σ_init (one pair: σ never moves, as above) the σ-relative step is the
+    // absolute one; after σ has shrunk, ClipUp's α and v_max shrink with mean(σ).
+    let absolute = PgpeConfig {
+        samples: 2,
+        ..Preset::ClipUp.config()
+    };
+    let relative = PgpeConfig {
+        step_scale: StepScale::Sigma,
+        ..absolute.clone()
+    };
+    let mu = [0.5, -1.0, 2.0];
+    let (mut a, mut r) = (pgpe(absolute, &mu), pgpe(relative, &mu));
+    let (mut rng_a, mut rng_r) = (rng_from_seed(3), rng_from_seed(3));
+    for _ in 0..3 {
+        ask(&mut a, &mut rng_a);
+        ask(&mut r, &mut rng_r);
+        a.tell(&[1.0, 0.0]).unwrap();
+        r.tell(&[1.0, 0.0]).unwrap();
+        close(r.center(), a.center(), 1e-14);
+    }
+    // On the sphere the σ-relative centre settles far closer than ClipUp's α = 0.075.
+    let sphere = |x: &[f64]| -x.iter().map(|v| v * v).sum::<f64>();
+    let run = |step_scale| {
+        let cfg = PgpeConfig {
+            step_scale,
+            ..Preset::ClipUp.config()
+        };
+        let mut p = pgpe(cfg, &[1.0, -2.0, 0.5, 3.0, -1.5]);
+        let mut rng = rng_from_seed(11);
+        for _ in 0..2500 {
+            let returns: Vec<f64> = ask(&mut p, &mut rng).iter().map(|x| sphere(x)).collect();
+            p.tell(&returns).unwrap();
+        }
+        norm(p.center())
+    };
+    let (far, near) = (run(StepScale::Absolute), run(StepScale::Sigma));
+    assert!(near < 1e-5 && far > 1e-3, "absolute {far}, sigma {near}");
 }
 
 #[test]

@@ -36,24 +36,17 @@
 //! 2. N. E. Toklu, P. Liskowski, R. K. Srivastava, "ClipUp: a simple and powerful
 //!    optimizer for distribution-based policy evolution", PPSN XVI, LNCS 12270, 2020.
 
+use crate::strategy::shaping::Ranks;
 use crate::{Error, Result};
 
-/// Writes the centred-rank weight of every fitness value to `weights`, using `order`
-/// (same length) as scratch: no allocation. Larger fitness ⇒ larger weight.
-pub fn centred_ranks(fitness: &[f64], order: &mut [u32], weights: &mut [f32]) {
+/// Writes the centred-rank weight of every fitness value to `weights`, ranked with
+/// `ranks`. Larger fitness ⇒ larger weight.
+pub fn centred_ranks(fitness: &[f64], ranks: &mut Ranks, weights: &mut [f32]) {
     let p = fitness.len();
-    debug_assert!(order.len() == p && weights.len() == p);
-    for (i, o) in order.iter_mut().enumerate() {
-        *o = i as u32;
-    }
-    order.sort_unstable_by(|&a, &b| {
-        fitness[a as usize]
-            .total_cmp(&fitness[b as usize])
-            .then(a.cmp(&b))
-    });
+    debug_assert!(weights.len() == p);
     let denom = (p.max(2) - 1) as f64;
-    for (rank, &i) in order.iter().enumerate() {
-        weights[i as usize] = (rank as f64 / denom - 0.5) as f32;
+    for (w, &rank) in weights.iter_mut().zip(ranks.of(fitness)) {
+        *w = (f64::from(rank) / denom - 0.5) as f32;
     }
 }
 
@@ -100,7 +93,7 @@ pub fn pair_coefficients(
 #[derive(Clone, Debug)]
 pub struct RankShaping {
     sigma_learning_rate: f64,
-    order: Vec<u32>,
+    ranks: Ranks,
     weights: Vec<f32>,
     coef_mu: Vec<f32>,
     coef_sigma: Vec<f32>,
@@ -121,7 +114,7 @@ impl RankShaping {
         }
         Ok(RankShaping {
             sigma_learning_rate,
-            order: vec![0; 2 * pairs],
+            ranks: Ranks::default(),
             weights: vec![0.0; 2 * pairs],
             coef_mu: vec![0.0; pairs],
             coef_sigma: vec![0.0; pairs],
@@ -141,7 +134,7 @@ impl RankShaping {
         if let Some((index, &value)) = fitness.iter().enumerate().find(|(_, f)| !f.is_finite()) {
             return Err(Error::NonFiniteReturn { index, value });
         }
-        centred_ranks(fitness, &mut self.order, &mut self.weights);
+        centred_ranks(fitness, &mut self.ranks, &mut self.weights);
         pair_coefficients(
             &self.weights,
             self.sigma_learning_rate,
@@ -159,7 +152,7 @@ mod tests {
     #[test]
     fn centred_ranks_by_hand() {
         let f = [3.0, -1.0, 10.0, 3.0];
-        let (mut o, mut w) = ([0u32; 4], [0f32; 4]);
+        let (mut o, mut w) = (Ranks::default(), [0f32; 4]);
         centred_ranks(&f, &mut o, &mut w);
         // ranks: -1 → 0, 3 (index 0) → 1, 3 (index 3) → 2, 10 → 3; /3 − ½
         assert_eq!(

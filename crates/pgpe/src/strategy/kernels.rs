@@ -160,6 +160,12 @@ fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()
 }
 
+/// The factor of a σ-relative step (`step_scale = "sigma"`): mean(σ)/σ_init, the search
+/// distribution's current width in units of its initial one (summed in order).
+pub fn sigma_scale(sigma: &[f64], sigma_init: f64) -> f64 {
+    sigma.iter().sum::<f64>() / sigma.len() as f64 / sigma_init
+}
+
 /// One ClipUp step (Toklu et al. 2020) on x given the ascent direction g:
 /// v ← m·v + α·g/‖g‖ (v ← m·v when g = 0); v ← v_max·v/‖v‖ if ‖v‖ > v_max; x ← x + v.
 pub fn clipup_step(
@@ -301,6 +307,13 @@ mod tests {
             },
         );
         assert_eq!(s, [0.5]); // 0.1 → floor
+    }
+
+    #[test]
+    fn sigma_scale_by_hand() {
+        // mean(0.5, 1.0, 1.5) = 1, in units of σ_init = 2: ½
+        assert_eq!(sigma_scale(&[0.5, 1.0, 1.5], 2.0), 0.5);
+        assert_eq!(sigma_scale(&[0.25; 4], 0.25), 1.0);
     }
 
     #[test]

@@ -46,7 +46,7 @@ pub use enac::{Enac, EnacConfig};
 pub use es::{Es, EsConfig, EsVariant, Selection};
 pub use pgpe::{
     Baseline, Noise, Normalization, Numbers, Optimizer, Pgpe, PgpeConfig, PopulationMode, Preset,
-    Reduction, Sampling as PgpeSampling, Shaping, SigmaUpdate,
+    Reduction, Sampling as PgpeSampling, Shaping, SigmaUpdate, StepScale,
 };
 pub use reinforce::{Reinforce, ReinforceConfig};
 pub use snes::{Snes, SnesConfig};

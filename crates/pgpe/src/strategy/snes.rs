@@ -30,7 +30,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::shaping::nes_utilities;
+use super::shaping::{Ranks, nes_utilities};
 use super::{MAX_POPSIZE, Population, Strategy, StrategyStats, check_returns};
 use crate::error::{check_non_negative, check_positive};
 use crate::rng::fill_standard_normal;
@@ -162,7 +162,7 @@ pub struct Snes {
     #[serde(skip)]
     utilities: Vec<f64>,
     #[serde(skip)]
-    order: Vec<u32>,
+    ranks: Ranks,
 }
 
 impl Snes {
@@ -180,7 +180,7 @@ impl Snes {
             noise: vec![0.0; popsize * dim],
             pending: None,
             utilities: Vec::new(),
-            order: Vec::new(),
+            ranks: Default::default(),
             config,
         })
     }
@@ -240,7 +240,7 @@ impl Strategy for Snes {
     fn tell(&mut self, returns: &[f64]) -> Result<()> {
         check_returns(self.pending, returns)?;
         self.utilities.resize(returns.len(), 0.0);
-        nes_utilities(returns, &mut self.order, &mut self.utilities);
+        nes_utilities(returns, &mut self.ranks, &mut self.utilities);
         snes_step(
             &mut self.mu,
             &mut self.sigma,
@@ -303,7 +303,7 @@ mod tests {
         // ∇_σ = ½ (0, −0.75) − ½ (0, 3) = (0, −1.875); σ' = σ ⊙ exp(0.4/2 · ∇_σ)
         let (mut mu, mut sigma) = ([0.0, 0.0], [1.0, 2.0]);
         let noise = [1.0, 0.5, -1.0, 2.0];
-        let (mut order, mut u) = (Vec::new(), [0.0; 2]);
+        let (mut order, mut u) = (Ranks::default(), [0.0; 2]);
         nes_utilities(&[3.0, -1.0], &mut order, &mut u);
         assert_eq!(u, [0.5, -0.5]);
         snes_step(&mut mu, &mut sigma, &noise, &u, 1.0, 0.4, 0.0);
@@ -337,7 +337,7 @@ mod tests {
             .map(|x| -x.iter().map(|v| v * v).sum::<f64>())
             .collect();
         // the expected state, through the pure pieces
-        let (mut order, mut u) = (Vec::new(), vec![0.0; 7]);
+        let (mut order, mut u) = (Ranks::default(), vec![0.0; 7]);
         nes_utilities(&returns, &mut order, &mut u);
         let (mut mu, mut sigma) = (vec![1.0, -1.0, 0.5], vec![1.0; 3]);
         snes_step(

@@ -105,6 +105,28 @@ pub enum Optimizer {
     Adam,
 }
 
+/// What ClipUp's and Adam's step sizes (α, v_max) are measured in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepScale {
+    /// Distances in parameter space, as ClipUp and Adam are published (default): the
+    /// centre never moves less than about α per step, so it settles only to within
+    /// about α of an optimum.
+    #[default]
+    Absolute,
+    /// Multiples of the search distribution's width: α and v_max are multiplied by
+    /// mean(σ)/σ_init before each step, so the steps shrink as σ does and the centre
+    /// can settle to any precision (the plain step is σ-relative already: Δμ ∝ ε).
+    Sigma,
+}
+
+impl StepScale {
+    /// True for the default (not written to files, so older files keep their bytes).
+    pub fn is_absolute(&self) -> bool {
+        *self == StepScale::Absolute
+    }
+}
+
 /// How σ is updated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -251,6 +273,9 @@ pub struct PgpeConfig {
     pub max_speed: Option<f64>,
     /// ClipUp's heavy-ball momentum (default: 0.9).
     pub momentum: f64,
+    /// What ClipUp's and Adam's α and v_max are measured in (default: absolute).
+    #[serde(skip_serializing_if = "StepScale::is_absolute")]
+    pub step_scale: StepScale,
     /// Adam's β₁ (default: 0.9).
     pub adam_beta1: f64,
     /// Adam's β₂ (default: 0.999).
@@ -308,6 +333,7 @@ impl Default for PgpeConfig {
             optimizer: Optimizer::Plain,
             max_speed: None,
             momentum: 0.9,
+            step_scale: StepScale::Absolute,
             adam_beta1: 0.9,
             adam_beta2: 0.999,
             adam_epsilon: 1e-8,
@@ -470,6 +496,20 @@ impl PgpeConfig {
 
     /// The combinations of devices that do not go together.
     fn check_combinations(&self) -> Result<()> {
+        if self.step_scale == StepScale::Sigma {
+            if self.optimizer == Optimizer::Plain {
+                return Err(Error::invalid(
+                    "step_scale",
+                    "sigma applies to optimizer = \"clipup\" or \"adam\" (the plain step is σ-relative already)",
+                ));
+            }
+            if self.numbers == Numbers::F32 {
+                return Err(Error::invalid(
+                    "step_scale",
+                    "sigma needs numbers = \"f64\"",
+                ));
+            }
+        }
         if self.reuse_window > 1 && self.sampling != Sampling::Plain {
             return Err(Error::invalid(
                 "reuse_window",
@@ -551,6 +591,7 @@ struct Wire {
     optimizer: Option<Optimizer>,
     max_speed: Option<f64>,
     momentum: Option<f64>,
+    step_scale: Option<StepScale>,
     adam_beta1: Option<f64>,
     adam_beta2: Option<f64>,
     adam_epsilon: Option<f64>,
@@ -612,6 +653,7 @@ impl TryFrom<Wire> for PgpeConfig {
             reduction,
             optimizer,
             momentum,
+            step_scale,
             adam_beta1,
             adam_beta2,
             adam_epsilon,
@@ -642,6 +684,30 @@ mod tests {
 
     fn parse(s: &str) -> std::result::Result<PgpeConfig, String> {
         toml::from_str::<PgpeConfig>(s).map_err(|e| e.to_string())
+    }
+
+    #[test]
+    fn step_scale_is_read_checked_and_not_written_by_default() {
+        let c = parse("preset = \"clipup\"\nstep_scale = \"sigma\"").unwrap();
+        assert_eq!(c.step_scale, StepScale::Sigma);
+        c.validate().unwrap();
+        assert!(
+            toml::to_string(&c)
+                .unwrap()
+                .contains("step_scale = \"sigma\"")
+        );
+        assert!(
+            !toml::to_string(&Preset::ClipUp.config())
+                .unwrap()
+                .contains("step_scale")
+        );
+        for bad in [
+            "step_scale = \"sigma\"",
+            "preset = \"clipup\"\nstep_scale = \"sigma\"\nnumbers = \"f32\"\nnoise = \"counter\"",
+        ] {
+            let err = parse(bad).unwrap().validate().unwrap_err().to_string();
+            assert!(err.contains("step_scale"), "{bad}: {err}");
+        }
     }
 
     #[test]

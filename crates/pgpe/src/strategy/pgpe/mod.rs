@@ -34,7 +34,8 @@
 //! [`config`] for the presets `paper`, `pybrain` and `clipup`): super-symmetric sampling
 //! ([`supersym`]); fitness shaping by centred ranks, z-scores or NES
 //! utilities ([`shaping`](crate::strategy::shaping)); the batch-mean and the optimal baseline;
-//! ClipUp and Adam for μ, L2 weight decay ([`kernels`](crate::strategy::kernels)); the multiplicative σ rule and σ
+//! ClipUp and Adam for μ, their steps in units of σ (`step_scale = "sigma"`: α and v_max
+//! times mean(σ)/σ_init), L2 weight decay ([`kernels`](crate::strategy::kernels)); the multiplicative σ rule and σ
 //! bounds; IW-PGPE sample reuse ([`reuse`](crate::strategy::reuse)); f64 or f32 numbers and
 //! normals from the caller's generator or from counters ([`crate::fast`]). The order of one
 //! update is in `update.rs`. The defaults run exactly the arithmetic above.
@@ -69,7 +70,7 @@ use serde::{Deserialize, Serialize};
 
 pub use config::{
     Baseline, Noise, Numbers, Optimizer, PgpeConfig, PopulationMode, Preset, Reduction, Sampling,
-    Shaping, SigmaUpdate,
+    Shaping, SigmaUpdate, StepScale,
 };
 pub(crate) use update::LikelihoodUpdate;
 

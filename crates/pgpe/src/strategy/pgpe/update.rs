@@ -25,7 +25,9 @@
 //! The paper's configuration runs exactly Algorithm 1's arithmetic (same operations in the
 //! same order as before these devices existed), so its results are bit for bit unchanged.
 
-use super::config::{Baseline, Optimizer, PgpeConfig, Reduction, Sampling, Shaping, SigmaUpdate};
+use super::config::{
+    Baseline, Optimizer, PgpeConfig, Reduction, Sampling, Shaping, SigmaUpdate, StepScale,
+};
 use crate::strategy::kernels::{self, Adam, Scale, SigmaBounds};
 use crate::strategy::reuse::{self, ReplayWindow};
 use crate::strategy::{shaping, supersym};
@@ -59,9 +61,11 @@ pub(crate) struct LikelihoodUpdate {
     velocity: Vec<f64>,
     second: Vec<f64>,
     steps: u64,
-    /// Utilities of the batch, the ranking scratch, and per-direction scratch.
+    /// Utilities of the batch, the ranking scratch (not saved: written in full before
+    /// it is read), and per-direction scratch.
     values: Vec<f64>,
-    order: Vec<u32>,
+    #[serde(skip)]
+    ranks: shaping::Ranks,
     scratch_v: Vec<f64>,
     scratch_g: Vec<f64>,
     /// The step coefficients of the last batch, one per direction.
@@ -88,7 +92,7 @@ impl LikelihoodUpdate {
             second: Vec::new(),
             steps: 0,
             values: Vec::new(),
-            order: Vec::new(),
+            ranks: Default::default(),
             scratch_v: Vec::new(),
             scratch_g: Vec::new(),
             coefs: Vec::new(),
@@ -192,7 +196,7 @@ impl LikelihoodUpdate {
         let mut values = std::mem::take(&mut self.values);
         let utility = config.shaping.is_utility();
         if utility {
-            shape(config.shaping, returns, &mut self.order, &mut values);
+            shape(config.shaping, returns, &mut self.ranks, &mut values);
         }
         let v: &[f64] = if utility { &values } else { returns };
         let v_mean = v.iter().sum::<f64>() / v.len() as f64;
@@ -346,7 +350,7 @@ impl LikelihoodUpdate {
             shape(
                 config.shaping,
                 &self.scratch_v,
-                &mut self.order,
+                &mut self.ranks,
                 &mut values,
             );
         } else {
@@ -429,19 +433,25 @@ impl LikelihoodUpdate {
                 }
                 self.velocity.resize(mu.len(), 0.0);
                 self.steps += 1;
+                let scale = match config.step_scale {
+                    StepScale::Absolute => 1.0,
+                    StepScale::Sigma => {
+                        kernels::sigma_scale(sigma, config.sigma_init_for(mu.len()))
+                    }
+                };
                 if config.optimizer == Optimizer::ClipUp {
                     kernels::clipup_step(
                         mu,
                         &mut self.velocity,
                         &self.delta_mu,
-                        config.learning_rate,
-                        config.clipup_max_speed(),
+                        scale * config.learning_rate,
+                        scale * config.clipup_max_speed(),
                         config.momentum,
                     );
                 } else {
                     self.second.resize(mu.len(), 0.0);
                     let adam = Adam {
-                        alpha: config.learning_rate,
+                        alpha: scale * config.learning_rate,
                         beta1: config.adam_beta1,
                         beta2: config.adam_beta2,
                         epsilon: config.adam_epsilon,
@@ -511,12 +521,12 @@ fn reduction(reduction: Reduction, directions: usize) -> f64 {
 }
 
 /// The utilities of a rank-type shaping.
-fn shape(shaping: Shaping, returns: &[f64], order: &mut Vec<u32>, out: &mut Vec<f64>) {
+fn shape(shaping: Shaping, returns: &[f64], ranks: &mut shaping::Ranks, out: &mut Vec<f64>) {
     out.resize(returns.len(), 0.0);
     match shaping {
-        Shaping::CentredRanks => shaping::centred_ranks(returns, order, out),
+        Shaping::CentredRanks => shaping::centred_ranks(returns, ranks, out),
         Shaping::ZScore => shaping::z_scores(returns, out),
-        Shaping::NesUtilities => shaping::nes_utilities(returns, order, out),
+        Shaping::NesUtilities => shaping::nes_utilities(returns, ranks, out),
         Shaping::Adaptive | Shaping::KnownMax | Shaping::None => out.copy_from_slice(returns),
     }
 }
