@@ -300,19 +300,24 @@ pub fn time_optimizer(n: usize, p: usize, mode: Mode, noise: Noise, reps: Reps) 
                 let i = rayon::current_thread_index().unwrap_or(slots.len() - 1);
                 slots[i].lock().unwrap_or_else(|e| e.into_inner())
             };
+            // The calling thread's own pair buffer (no lock) below PARALLEL_MIN.
+            let mut own = vec![0.0; 2 * n];
             time_cell(n, p, reps, &mut || {
                 let t0 = Instant::now();
                 let cands = es.ask_streamed(&mut rng)?;
-                let make = |k: usize| {
-                    let mut buf = slot();
-                    let (plus, minus) = buf.split_at_mut(n);
-                    cands.fill_pair(k, plus, minus);
-                    black_box(&*buf);
-                };
                 if n * p >= PARALLEL_MIN {
-                    (0..p / 2).into_par_iter().for_each(make);
+                    (0..p / 2).into_par_iter().for_each(|k| {
+                        let mut buf = slot();
+                        let (plus, minus) = buf.split_at_mut(n);
+                        cands.fill_pair(k, plus, minus);
+                        black_box(&*buf);
+                    });
                 } else {
-                    (0..p / 2).for_each(make);
+                    let (plus, minus) = own.split_at_mut(n);
+                    for k in 0..p / 2 {
+                        cands.fill_pair(k, plus, minus);
+                        black_box((&*plus, &*minus));
+                    }
                 }
                 let t1 = Instant::now();
                 // The evaluation regenerates each candidate (untimed, like the sphere).

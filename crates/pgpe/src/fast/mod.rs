@@ -49,7 +49,8 @@
 //! No P × N noise buffer exists: ε̃ₖ is half the difference of the two candidates of pair
 //! k, which [`Engine::tell`] reads from the materialised matrix (`Some(pop)`) or
 //! recomputes from the noise counters (`None`) — the same arithmetic, so the two modes
-//! stay bitwise identical.
+//! stay bitwise identical. With table noise `tell` reads each slice zₖ once and takes
+//! ε̃ₖ = σ⊙zₖ exactly (see [`table`]), in both modes.
 //!
 //! **Numbers are f32** (parameters, σ, optimiser state, noise), the dtype of the peers'
 //! benchmark: half the memory traffic of f64 and twice the SIMD width; the estimator's
@@ -502,8 +503,8 @@ impl Engine {
     /// equations. With `Some(pop)` the pairs are read from `pop`, which must be the
     /// unmodified matrix of the last [`Engine::ask`]; with `None` they are regenerated
     /// from the noise counters — the same bits either way (reading is cheaper). With
-    /// table noise the pairs are always recomputed from the table's slices (one read
-    /// instead of two; the same bits), `pop` only checked for its length.
+    /// table noise the update reads the table's slices instead (one read instead of two,
+    /// ε̃ₖ = σ⊙zₖ), `pop` only checked for its length.
     ///
     /// Errors (the state is then unchanged): [`Error::TellBeforeAsk`];
     /// [`Error::BatchMismatch`] if `pop` has the wrong length; [`Error::InvalidConfig`]
@@ -556,53 +557,57 @@ impl Engine {
         let gradient = |(c, ((g, s), part)): GradChunk<'_>| {
             let (n, r0) = (g.len(), c * CHUNK);
             let mu = &mu[r0..r0 + n];
-            let mut buf = [[0f32; CHUNK]; 5];
-            let [acc_mu, acc_sigma, plus, minus, s2] = &mut buf;
-            let (acc_mu, acc_sigma, s2) = (&mut acc_mu[..n], &mut acc_sigma[..n], &mut s2[..n]);
-            for (s2, &s) in s2.iter_mut().zip(&*s) {
-                *s2 = s * s;
-            }
-            for (k, (&cm, &cs)) in coef_mu.iter().zip(coef_sigma).enumerate() {
-                if let Source::Table { values, offsets } = source {
-                    // ε̃ recomputed from the table slice: the bits of the stored pair.
-                    let z = &values[offsets[k] + r0..][..n];
-                    table::accumulate(z, mu, s, s2, cm, cs, acc_mu, acc_sigma);
-                    continue;
-                }
-                let (p, m): (&[f32], &[f32]) = match pop {
-                    Some(pop) => (
-                        &pop[2 * k * dim + r0..][..n],
-                        &pop[(2 * k + 1) * dim + r0..][..n],
-                    ),
-                    None => {
-                        let (p, m) = (&mut plus[..n], &mut minus[..n]);
-                        write_pair(&source, k as u32, r0, mu, s, p, m);
-                        (p, m)
+            // g collects Σₖ aₖ·ε and `spread` Σₖ bₖ·(ε² − σ²) before the step below.
+            let mut spread = [0f32; CHUNK];
+            let spread = &mut spread[..n];
+            match source {
+                Source::Table { values, offsets } => {
+                    // ε = σ⊙zₖ exactly: σ⊙Σₖ aₖzₖ and σ²⊙Σₖ bₖ(zₖ² − 1), one pass over
+                    // the slices.
+                    let z = table::Slices {
+                        values,
+                        offsets,
+                        start: r0,
+                    };
+                    table::sums(z, coef_mu, coef_sigma, g, spread);
+                    for ((g, t), &s) in g.iter_mut().zip(spread.iter_mut()).zip(&*s) {
+                        *g *= s;
+                        *t *= s * s;
                     }
-                };
-                for ((((am, asg), &p), &m), &s2) in acc_mu
-                    .iter_mut()
-                    .zip(acc_sigma.iter_mut())
-                    .zip(p)
-                    .zip(m)
-                    .zip(&*s2)
-                {
-                    let e = (p - m) * 0.5;
-                    *am += cm * e;
-                    *asg += cs * (e * e - s2);
+                }
+                Source::Counter(_) => {
+                    g.fill(0.0);
+                    let mut buf = [[0f32; CHUNK]; 2];
+                    let [plus, minus] = &mut buf;
+                    for (k, (&cm, &cs)) in coef_mu.iter().zip(coef_sigma).enumerate() {
+                        let (p, m): (&[f32], &[f32]) = match pop {
+                            Some(pop) => (
+                                &pop[2 * k * dim + r0..][..n],
+                                &pop[(2 * k + 1) * dim + r0..][..n],
+                            ),
+                            None => {
+                                let (p, m) = (&mut plus[..n], &mut minus[..n]);
+                                write_pair(&source, k as u32, r0, mu, s, p, m);
+                                (p, m)
+                            }
+                        };
+                        for ((((am, asg), &p), &m), &s) in
+                            g.iter_mut().zip(spread.iter_mut()).zip(p).zip(m).zip(&*s)
+                        {
+                            let e = (p - m) * 0.5;
+                            *am += cm * e;
+                            *asg += cs * (e * e - s * s);
+                        }
+                    }
                 }
             }
             let mut sq = 0.0f64;
-            for (((((g, s), &am), &asg), &s2), &mu) in g
-                .iter_mut()
-                .zip(s.iter_mut())
-                .zip(&*acc_mu)
-                .zip(&*acc_sigma)
-                .zip(&*s2)
-                .zip(mu)
-            {
-                *g = if decay > 0.0 { am - decay * mu } else { am };
+            for (((g, s), &asg), &mu) in g.iter_mut().zip(s.iter_mut()).zip(&*spread).zip(mu) {
+                if decay > 0.0 {
+                    *g -= decay * mu;
+                }
                 sq += f64::from(*g) * f64::from(*g);
+                let s2 = *s * *s;
                 let mut next = if multiplicative {
                     *s * libm::expf(0.5 * (asg / s2))
                 } else {

@@ -10,11 +10,16 @@
 //! ```text
 //! tⱼ  = z(key₀, generation 2⁶⁴ − 1, pair 0, coordinate j)        j = 0 … T − 1
 //! W   = ⌊(T − N + 1)/K⌋                                          stratum width (≥ 1024)
-//! oₖ  = k·W + (b mod W),  b = the first 64 bits of Philox4x32-10(counter = (0, k, gen_lo, gen_hi), key)
+//! oₖ  = k·W + ⌊bₖ·W / 2⁶⁴⌋                                        offset in stratum k
 //! zₖᵢ = t[oₖ + i]                                                i = 0 … N − 1
 //! ```
 //!
-//! so the candidates are μ ± σ⊙t[oₖ … oₖ + N − 1], and `tell` reads the same slices. The
+//! where bₖ is the k-th output of SplitMix64 (Steele, Lea, Flood 2014) seeded with
+//! mix(key ⊕ mix(generation ⊕ c)), mix its 64-bit finaliser: a few multiplies per pair
+//! where a Philox block took ten rounds, and a multiply instead of a division. So the
+//! candidates are μ ± σ⊙t[oₖ … oₖ + N − 1], and `tell` reads the same slices once, with
+//! the perturbation σ⊙zₖ exactly (no pair to difference: g = σ⊙Σₖ aₖzₖ and
+//! s = σ²⊙Σₖ bₖ(zₖ² − 1), the module equations of [`super`] with ε̃ₖ = σ⊙zₖ). The
 //! offsets of one generation are distinct (pair k's lies in its own stratum), so no two
 //! candidates of a generation share their noise exactly.
 //!
@@ -29,7 +34,7 @@
 //! for K·N ≪ T. The default T ([`default_size`]: 64·K·N within [2²⁰, 2²⁵]) keeps it at
 //! or below 1/64 up to K·N = 2¹⁹, 3 % at 10⁴ × 200 (T = 2²⁵); at 10⁶ × 256
 //! (K·N = 1.28·10⁸ > T) every candidate overlaps its neighbours, and T would have to be
-//! raised (memory 4·T bytes) to make the overlap small. b mod W has a bias below
+//! raised (memory 4·T bytes) to make the overlap small. ⌊b·W / 2⁶⁴⌋ has a bias below
 //! W/2⁶⁴.
 //!
 //! The per-coordinate loops over a table slice have AVX2 copies chosen at run time (the
@@ -43,6 +48,8 @@
 //! 1. T. Salimans, J. Ho, X. Chen, S. Sidor, I. Sutskever, "Evolution strategies as a
 //!    scalable alternative to reinforcement learning", arXiv:1703.03864, 2017 (the
 //!    shared noise table).
+//! 2. G. L. Steele, D. Lea, C. H. Flood, "Fast splittable pseudorandom number
+//!    generators", OOPSLA 2014 (SplitMix64, the offsets' hash).
 
 use std::fmt;
 use std::sync::Arc;
@@ -50,7 +57,8 @@ use std::sync::Arc;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::noise::{CHUNK, NoiseStream, philox4x32_10};
+use super::noise::{CHUNK, NoiseStream};
+use crate::rng::mix64;
 use crate::{Error, Result};
 
 /// The largest default table size: 2²⁵ = 33,554,432 normals (128 MiB), built in ≈ 0.2 s
@@ -163,7 +171,8 @@ impl NoiseTable {
         pairs: usize,
     ) -> impl Iterator<Item = usize> {
         let stratum = self.stratum(dim, pairs);
-        (0..pairs as u32).map(move |k| offset(stream, k, stratum))
+        let seed = generation_seed(stream);
+        (0..pairs as u32).map(move |k| in_stratum(k, offset_bits(seed, k), stratum))
     }
 }
 
@@ -185,11 +194,32 @@ pub fn touch(values: &[f32], offsets: &[usize], dim: usize) -> f32 {
 /// The offset oₖ of pair `pair` in a generation's `stream`, given the stratum width W.
 #[inline]
 pub fn offset(stream: &NoiseStream, pair: u32, stratum: usize) -> usize {
+    in_stratum(pair, offset_bits(generation_seed(stream), pair), stratum)
+}
+
+/// s = mix(key ⊕ mix(generation ⊕ c)): the seed of a generation's offsets (mix is the
+/// SplitMix64 finaliser).
+#[inline]
+fn generation_seed(stream: &NoiseStream) -> u64 {
     let (key, generation) = stream.parts();
-    let ctr = [0, pair, generation as u32, (generation >> 32) as u32];
-    let [b0, b1, _, _] = philox4x32_10(ctr, [key as u32, (key >> 32) as u32]);
-    let b = u64::from(b0) | (u64::from(b1) << 32);
-    pair as usize * stratum + (b % stratum as u64) as usize
+    mix64(key ^ mix64(generation ^ OFFSET_STREAM))
+}
+
+/// Keeps the offsets' hash apart from the other uses of the SplitMix64 finaliser.
+const OFFSET_STREAM: u64 = 0x7ab1_e0ff_5e75_0001;
+
+/// bₖ = mix(s + (k + 1)·γ): SplitMix64's k-th output from the generation's seed s
+/// (γ = 2⁶⁴/φ, odd).
+#[inline]
+fn offset_bits(seed: u64, pair: u32) -> u64 {
+    mix64(seed.wrapping_add((u64::from(pair) + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15)))
+}
+
+/// oₖ = k·W + ⌊bₖ·W / 2⁶⁴⌋: pair k's offset in its own stratum (a multiply, no division).
+#[inline]
+fn in_stratum(pair: u32, b: u64, stratum: usize) -> usize {
+    let within = ((u128::from(b) * stratum as u128) >> 64) as usize;
+    pair as usize * stratum + within
 }
 
 /// μ + σ⊙z to `plus` and μ − σ⊙z to `minus` (one chunk of one pair; all slices of one
@@ -205,34 +235,33 @@ fn pair_kernel(z: &[f32], mu: &[f32], sigma: &[f32], plus: &mut [f32], minus: &m
     }
 }
 
-/// With ε̃ = ((μ + σz) − (μ − σz))/2 (the pair's half difference, the bits of the stored
-/// candidates): `acc_mu` += a·ε̃, `acc_sigma` += b·(ε̃² − σ²), `s2` = σ²; the portable
-/// body of [`accumulate`].
-#[allow(clippy::too_many_arguments)]
+/// The slices of one generation seen from one chunk of coordinates:
+/// zₖᵢ = `values[offsets[k] + start + i]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Slices<'a> {
+    /// The table's values.
+    pub values: &'a [f32],
+    /// The offsets oₖ, one per pair.
+    pub offsets: &'a [usize],
+    /// The chunk's first coordinate.
+    pub start: usize,
+}
+
+/// The portable body of [`sums`]. Pair after pair, each slice read front to back (the
+/// sums of a chunk stay in L1; a slice read in order is what the hardware prefetcher
+/// follows when the table is not in cache).
 #[inline(always)]
-fn accumulate_kernel(
-    z: &[f32],
-    mu: &[f32],
-    sigma: &[f32],
-    s2: &[f32],
-    a: f32,
-    b: f32,
-    acc_mu: &mut [f32],
-    acc_sigma: &mut [f32],
-) {
-    let n = acc_mu.len();
-    let (z, mu, sigma, s2, acc_sigma) = (
-        &z[..n],
-        &mu[..n],
-        &sigma[..n],
-        &s2[..n],
-        &mut acc_sigma[..n],
-    );
-    for i in 0..n {
-        let d = sigma[i] * z[i];
-        let e = ((mu[i] + d) - (mu[i] - d)) * 0.5;
-        acc_mu[i] += a * e;
-        acc_sigma[i] += b * (e * e - s2[i]);
+fn sums_kernel(z: Slices<'_>, a: &[f32], b: &[f32], sum_a: &mut [f32], sum_b: &mut [f32]) {
+    let n = sum_a.len();
+    let sum_b = &mut sum_b[..n];
+    sum_a.fill(0.0);
+    sum_b.fill(0.0);
+    for ((&o, &ak), &bk) in z.offsets.iter().zip(a).zip(b) {
+        let slice = &z.values[o + z.start..][..n];
+        for ((sa, sb), &z) in sum_a.iter_mut().zip(sum_b.iter_mut()).zip(slice) {
+            *sa += ak * z;
+            *sb += bk * (z * z - 1.0);
+        }
     }
 }
 
@@ -243,19 +272,9 @@ fn pair_avx2(z: &[f32], mu: &[f32], sigma: &[f32], plus: &mut [f32], minus: &mut
 }
 
 #[cfg(target_arch = "x86_64")]
-#[allow(clippy::too_many_arguments)]
 #[target_feature(enable = "avx2")]
-fn accumulate_avx2(
-    z: &[f32],
-    mu: &[f32],
-    sigma: &[f32],
-    s2: &[f32],
-    a: f32,
-    b: f32,
-    acc_mu: &mut [f32],
-    acc_sigma: &mut [f32],
-) {
-    accumulate_kernel(z, mu, sigma, s2, a, b, acc_mu, acc_sigma);
+fn sums_avx2(z: Slices<'_>, a: &[f32], b: &[f32], sum_a: &mut [f32], sum_b: &mut [f32]) {
+    sums_kernel(z, a, b, sum_a, sum_b);
 }
 
 /// μ ± σ⊙z of one chunk of one pair (`plus`, `minus`; `z`, `mu`, `sigma` at least as
@@ -271,27 +290,17 @@ pub fn write_pair(z: &[f32], mu: &[f32], sigma: &[f32], plus: &mut [f32], minus:
     pair_kernel(z, mu, sigma, plus, minus);
 }
 
-/// One pair's terms of `tell` for one chunk: with ε̃ = ((μ + σz) − (μ − σz))/2, `acc_mu` += a·ε̃
-/// and `acc_sigma` += b·(ε̃² − σ²) (`s2` = σ²); dispatched as
-/// [`write_pair`].
-#[allow(clippy::too_many_arguments)]
+/// `tell`'s sums over the slices `z` of one generation for one chunk of coordinates:
+/// `sum_a[i]` = Σₖ aₖ·zₖᵢ and `sum_b[i]` = Σₖ bₖ·(zₖᵢ² − 1), k in order, one value per
+/// coordinate; dispatched as [`write_pair`].
 #[inline]
-pub fn accumulate(
-    z: &[f32],
-    mu: &[f32],
-    sigma: &[f32],
-    s2: &[f32],
-    a: f32,
-    b: f32,
-    acc_mu: &mut [f32],
-    acc_sigma: &mut [f32],
-) {
+pub fn sums(z: Slices<'_>, a: &[f32], b: &[f32], sum_a: &mut [f32], sum_b: &mut [f32]) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2 (checked just above).
-        return unsafe { accumulate_avx2(z, mu, sigma, s2, a, b, acc_mu, acc_sigma) };
+        return unsafe { sums_avx2(z, a, b, sum_a, sum_b) };
     }
-    accumulate_kernel(z, mu, sigma, s2, a, b, acc_mu, acc_sigma);
+    sums_kernel(z, a, b, sum_a, sum_b);
 }
 
 impl fmt::Debug for NoiseTable {
@@ -396,26 +405,51 @@ mod tests {
     }
 
     #[test]
-    fn every_instruction_set_gives_the_same_bits() {
+    fn the_pairs_have_the_same_bits_on_every_instruction_set() {
         let t = NoiseTable::new(5, 3000);
         let z = &t.values()[7..7 + 1000];
         let mu: Vec<f32> = (0..1000).map(|i| (i as f32 * 0.37).sin()).collect();
         let sigma: Vec<f32> = (0..1000).map(|i| 0.01 + (i % 13) as f32 * 0.1).collect();
-        let s2: Vec<f32> = sigma.iter().map(|s| s * s).collect();
         let bits = |x: &[f32]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
         let (mut p1, mut m1, mut p2, mut m2) =
             ([0f32; 1000], [0f32; 1000], [0f32; 1000], [0f32; 1000]);
         write_pair(z, &mu, &sigma, &mut p1, &mut m1);
         pair_kernel(z, &mu, &sigma, &mut p2, &mut m2);
         assert_eq!((bits(&p1), bits(&m1)), (bits(&p2), bits(&m2)));
-        let (mut a1, mut b1, mut a2, mut b2) =
-            ([0.5f32; 1000], [0f32; 1000], [0.5f32; 1000], [0f32; 1000]);
-        accumulate(z, &mu, &sigma, &s2, 0.3, -0.7, &mut a1, &mut b1);
-        accumulate_kernel(z, &mu, &sigma, &s2, 0.3, -0.7, &mut a2, &mut b2);
-        assert_eq!((bits(&a1), bits(&b1)), (bits(&a2), bits(&b2)));
-        // ε̃ is the half difference of the written pair
-        let e0 = (p1[0] - m1[0]) * 0.5;
-        assert_eq!(a1[0].to_bits(), (0.5 + 0.3 * e0).to_bits());
+    }
+
+    #[test]
+    fn the_sums_run_over_pairs_in_order_with_the_same_bits_on_every_instruction_set() {
+        let t = NoiseTable::new(5, 6000);
+        let offsets = [11, 1500, 2999, 4100, 777];
+        let a = [0.3f32, -1.25, 0.007, 2.5, -0.4];
+        let b = [-0.7f32, 0.05, 1.5, -0.02, 0.9];
+        let bits = |x: &[f32]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        for (start, n) in [(0, 1000), (40, 37), (3, 9)] {
+            let (mut a1, mut b1, mut a2, mut b2) =
+                (vec![9f32; n], vec![9f32; n], vec![9f32; n], vec![9f32; n]);
+            let z = Slices {
+                values: t.values(),
+                offsets: &offsets,
+                start,
+            };
+            sums(z, &a, &b, &mut a1, &mut b1);
+            sums_kernel(z, &a, &b, &mut a2, &mut b2);
+            assert_eq!((bits(&a1), bits(&b1)), (bits(&a2), bits(&b2)), "{n}");
+            // coordinate by coordinate, pair after pair
+            for i in 0..n {
+                let (mut sa, mut sb) = (0f32, 0f32);
+                for k in 0..offsets.len() {
+                    let z = t.values()[offsets[k] + start + i];
+                    sa += a[k] * z;
+                    sb += b[k] * (z * z - 1.0);
+                }
+                assert_eq!(
+                    (a1[i].to_bits(), b1[i].to_bits()),
+                    (sa.to_bits(), sb.to_bits())
+                );
+            }
+        }
     }
 
     #[test]

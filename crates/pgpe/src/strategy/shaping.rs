@@ -53,12 +53,16 @@
 
 /// The ranks of a batch of returns, 0 for the worst to N − 1 for the best, compared with
 /// `f64::total_cmp` and equal returns by index (the earlier one lower): the ranking of
-/// every rank-type shaping. Each return becomes one integer key (its ordered bits, then
-/// its index) and the keys are sorted as integers: 1.3–1.7× cheaper than sorting indices
-/// with a comparison closure (`cargo bench -p pgpe --bench kernels -- ranks`). Its
-/// buffers are scratch, grown to N once and reused.
+/// every rank-type shaping. Each return becomes an integer key (its ordered bits, then
+/// its index) and the keys are sorted as integers: first as one u64 each, the ordered
+/// bits' low ⌈log₂ N⌉ bits replaced by the index, which is exact unless two different
+/// returns agree in all the other bits (then, rarely, the full 128-bit keys are
+/// sorted). 2–3× cheaper than sorting indices with a comparison closure (`cargo bench
+/// -p pgpe --bench kernels -- ranks`). Its buffers are scratch, grown to N once and
+/// reused.
 #[derive(Clone, Debug, Default)]
 pub struct Ranks {
+    packed: Vec<u64>,
     keys: Vec<u128>,
     ranks: Vec<u32>,
 }
@@ -66,32 +70,61 @@ pub struct Ranks {
 impl Ranks {
     /// The rank of every return (in candidate order).
     pub fn of(&mut self, returns: &[f64]) -> &[u32] {
-        debug_assert!(u32::try_from(returns.len()).is_ok());
-        self.keys.clear();
-        self.keys
-            .extend(returns.iter().enumerate().map(|(i, &r)| rank_key(r, i)));
-        self.keys.sort_unstable();
+        let n = returns.len();
+        debug_assert!(u32::try_from(n).is_ok());
         self.ranks.clear();
-        self.ranks.resize(returns.len(), 0);
-        for (rank, &key) in self.keys.iter().enumerate() {
-            self.ranks[key as u64 as usize] = rank as u32;
+        self.ranks.resize(n, 0);
+        // Bits for the indices 0 … N − 1 (at most 32).
+        let index_bits = u64::BITS - (n.saturating_sub(1) as u64).leading_zeros();
+        let low = (1u64 << index_bits) - 1;
+        self.packed.clear();
+        self.packed.extend(
+            returns
+                .iter()
+                .enumerate()
+                .map(|(i, &r)| (ordered_bits(r) & !low) | i as u64),
+        );
+        self.packed.sort_unstable();
+        // Truncation keeps the order of different high parts; within equal high parts
+        // the index decides, which is right only if those returns are equal.
+        let full = |key: u64| ordered_bits(returns[(key & low) as usize]);
+        let exact = self
+            .packed
+            .windows(2)
+            .all(|w| (w[0] ^ w[1]) & !low != 0 || full(w[0]) == full(w[1]));
+        if exact {
+            for (rank, &key) in self.packed.iter().enumerate() {
+                self.ranks[(key & low) as usize] = rank as u32;
+            }
+        } else {
+            self.keys.clear();
+            self.keys
+                .extend(returns.iter().enumerate().map(|(i, &r)| rank_key(r, i)));
+            self.keys.sort_unstable();
+            for (rank, &key) in self.keys.iter().enumerate() {
+                self.ranks[key as u64 as usize] = rank as u32;
+            }
         }
         &self.ranks
     }
 }
 
-/// The key of return `r` at index `i`: keys compare as integers the way the returns
-/// compare by `f64::total_cmp`, then by index. The high half is `r`'s bits with every
-/// bit flipped for a negative value (a larger magnitude is smaller) and the sign bit
-/// set for a positive one.
-fn rank_key(r: f64, i: usize) -> u128 {
+/// `r`'s bits as an integer that compares the way `f64::total_cmp` compares: every bit
+/// flipped for a negative value (a larger magnitude is smaller), the sign bit set for a
+/// positive one.
+fn ordered_bits(r: f64) -> u64 {
     let bits = r.to_bits();
-    let ordered = if bits >> 63 == 1 {
+    if bits >> 63 == 1 {
         !bits
     } else {
         bits | 1 << 63
-    };
-    (u128::from(ordered) << 64) | i as u128
+    }
+}
+
+/// The full key of return `r` at index `i`: its [ordered bits](ordered_bits), then the
+/// index.
+fn rank_key(r: f64, i: usize) -> u128 {
+    (u128::from(ordered_bits(r)) << 64) | i as u128
 }
 
 /// Writes the centred rank wⱼ = rankⱼ/(N − 1) − ½ of every return to `out` (worst −½,
@@ -238,10 +271,25 @@ mod tests {
             f64::NAN,
             -f64::NAN,
         ];
+        // returns one ulp apart share their high bits: the full keys decide
+        let close = |i: usize| f64::from_bits(1.0f64.to_bits() + (i as u64 * 5) % 3);
         let mut ranks = Ranks::default();
-        for n in [0, 1, 2, 5, 13, 100, 700] {
+        for (n, close_ones) in [(0, false), (1, false), (2, false), (5, false)]
+            .into_iter()
+            .chain([
+                (13, false),
+                (100, false),
+                (700, false),
+                (2, true),
+                (9, true),
+            ])
+            .chain([(100, true), (700, true)])
+        {
             let r: Vec<f64> = (0..n)
-                .map(|i| kinds[(i * 7 + i / 13) % kinds.len()])
+                .map(|i| match close_ones && i % 2 == 0 {
+                    true => close(i),
+                    false => kinds[(i * 7 + i / 13) % kinds.len()],
+                })
                 .collect();
             let mut order: Vec<usize> = (0..n).collect();
             order.sort_by(|&a, &b| r[a].total_cmp(&r[b]).then(a.cmp(&b)));
@@ -249,7 +297,7 @@ mod tests {
             for (rank, &i) in order.iter().enumerate() {
                 want[i] = rank as u32;
             }
-            assert_eq!(ranks.of(&r), want, "n = {n}");
+            assert_eq!(ranks.of(&r), want, "n = {n}, close ones {close_ones}");
         }
     }
 
