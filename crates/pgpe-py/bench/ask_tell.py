@@ -32,7 +32,7 @@ def cell(n, p, dtype, noise):
     min_reps, max_reps = env("PEERS_MIN_REPS", 5), env("PEERS_MAX_REPS", 200)
     large = n * p >= 5 * 10**7
     if large:
-        warmup = 1
+        warmup, reps = 1, env("PEERS_LARGE_REPS", 3)
     kw = dict(preset="clipup", samples=p, sigma_init=0.1, sigma_min=0.0)
     if dtype == np.float32:
         kw.update(numbers="f32", noise=noise)
@@ -51,10 +51,10 @@ def cell(n, p, dtype, noise):
 
     for _ in range(warmup):
         generation()
-    a, e, t = generation()
-    reps = int(np.clip(budget / max(a + t, 1e-9), min_reps, max_reps))
-    if large:
-        reps = env("PEERS_LARGE_REPS", 3)
+    if not large:
+        # one probe generation sizes the timed ones to the budget
+        a, e, t = generation()
+        reps = int(np.clip(budget / max(a + t, 1e-9), min_reps, max_reps))
     for _ in range(reps):
         a, e, t = generation()
         ask.append(a)

@@ -114,7 +114,7 @@ impl RankShaping {
         }
         Ok(RankShaping {
             sigma_learning_rate,
-            ranks: Ranks::default(),
+            ranks: Ranks::with_capacity(2 * pairs),
             weights: vec![0.0; 2 * pairs],
             coef_mu: vec![0.0; pairs],
             coef_sigma: vec![0.0; pairs],

@@ -68,6 +68,16 @@ pub struct Ranks {
 }
 
 impl Ranks {
+    /// Scratch for batches of up to `n` returns, allocated now: ranking such a batch
+    /// allocates nothing.
+    pub fn with_capacity(n: usize) -> Self {
+        Ranks {
+            packed: Vec::with_capacity(n),
+            keys: Vec::with_capacity(n),
+            ranks: Vec::with_capacity(n),
+        }
+    }
+
     /// The rank of every return (in candidate order).
     pub fn of(&mut self, returns: &[f64]) -> &[u32] {
         let n = returns.len();
@@ -298,6 +308,22 @@ mod tests {
                 want[i] = rank as u32;
             }
             assert_eq!(ranks.of(&r), want, "n = {n}, close ones {close_ones}");
+        }
+    }
+
+    #[test]
+    fn ranks_with_capacity_rank_a_batch_without_growing() {
+        // the packed path and the 128-bit fallback (returns one ulp apart) alike
+        let mut ranks = Ranks::with_capacity(64);
+        let ptrs = |r: &Ranks| (r.packed.as_ptr(), r.keys.as_ptr(), r.ranks.as_ptr());
+        let before = ptrs(&ranks);
+        let spread: Vec<f64> = (0..64).map(|i| ((i * 37) % 64) as f64).collect();
+        let close: Vec<f64> = (0..64u64)
+            .map(|i| f64::from_bits(1.0f64.to_bits() + i % 3))
+            .collect();
+        for r in [&spread, &close] {
+            ranks.of(r);
+            assert_eq!(ptrs(&ranks), before);
         }
     }
 
