@@ -94,6 +94,79 @@ impl BbobConfig {
     }
 }
 
+/// A job as another process gets it (a `pgpe bbob --nats` worker): the run's settings
+/// and the job's index in [`BbobConfig::jobs`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobSpec {
+    /// The run's settings.
+    pub config: BbobConfig,
+    /// The job's index.
+    pub job: usize,
+}
+
+impl JobSpec {
+    /// The job, once the settings are checked and the index is one of theirs.
+    pub fn job(&self) -> Result<Job> {
+        self.config.validate()?;
+        let jobs = self.config.jobs();
+        jobs.get(self.job).copied().ok_or_else(|| {
+            Error::invalid(
+                "job",
+                format!("{} is not below the run's {} jobs", self.job, jobs.len()),
+            )
+        })
+    }
+}
+
+/// The files `job` wrote under `out` (its results and its COCO folder), with their paths
+/// relative to `out` (`/` between the parts), in name order.
+pub fn job_files(out: &Path, cfg: &BbobConfig, job: &Job) -> Result<Vec<(String, Vec<u8>)>> {
+    let read = |path: &Path| std::fs::read(path).map_err(|e| Error::io(path, e));
+    let relative = |path: &Path| -> String {
+        let rel = path.strip_prefix(out).unwrap_or(path);
+        let parts: Vec<String> = rel
+            .components()
+            .map(|c| c.as_os_str().to_string_lossy().into_owned())
+            .collect();
+        parts.join("/")
+    };
+    let results = job_file(out, cfg, job);
+    let mut files = vec![(relative(&results), read(&results)?)];
+    let mut folders = vec![job_exdata(out, cfg, job)];
+    while let Some(dir) = folders.pop() {
+        for entry in std::fs::read_dir(&dir).map_err(|e| Error::io(&dir, e))? {
+            let path = entry.map_err(|e| Error::io(&dir, e))?.path();
+            match path.is_dir() {
+                true => folders.push(path),
+                false => files.push((relative(&path), read(&path)?)),
+            }
+        }
+    }
+    files.sort();
+    Ok(files)
+}
+
+/// Whether `name` (relative, `/` between the parts) is a file `job` may write: its
+/// results file or a file under its COCO folder, without `..` or an absolute start.
+pub fn is_job_file(cfg: &BbobConfig, job: &Job, name: &str) -> bool {
+    let arm = &cfg.arms[job.arm].name;
+    let stem = job_stem(job);
+    let parts: Vec<&str> = name.split('/').collect();
+    if parts
+        .iter()
+        .any(|p| p.is_empty() || *p == "." || *p == ".." || p.contains('\\'))
+    {
+        return false;
+    }
+    let results = format!("{stem}.json");
+    match parts.as_slice() {
+        ["jobs", a, file] => a == arm && *file == results,
+        ["exdata", a, s, _, ..] => a == arm && *s == stem,
+        _ => false,
+    }
+}
+
 /// `fFF_dDD`, a job's folder and file stem.
 pub fn job_stem(job: &Job) -> String {
     format!("f{:02}_d{:02}", job.function, job.dim)
@@ -246,6 +319,64 @@ mod tests {
         assert!(
             matches!(bad.validate(), Err(Error::InvalidConfig { ref field, .. }) if field == "--budget")
         );
+    }
+
+    #[test]
+    fn a_job_travels_as_its_index_and_names_only_its_own_files() {
+        let cfg = config();
+        let spec = JobSpec {
+            config: cfg.clone(),
+            job: 3,
+        };
+        let back: JobSpec = serde_json::from_value(serde_json::to_value(&spec).unwrap()).unwrap();
+        assert_eq!(back.job().unwrap(), cfg.jobs()[3]);
+        let beyond = JobSpec { job: 4, ..spec };
+        assert!(
+            matches!(beyond.job(), Err(Error::InvalidConfig { ref field, .. }) if field == "job")
+        );
+        let job = cfg.jobs()[3]; // pgpe, f06, n = 2
+        for good in [
+            "jobs/pgpe/f06_d02.json",
+            "exdata/pgpe/f06_d02/bbobexp_f6_i1.info",
+            "exdata/pgpe/f06_d02/data_f6/bbobexp_f6_DIM2_i1.dat",
+        ] {
+            assert!(is_job_file(&cfg, &job, good), "{good}");
+        }
+        for bad in [
+            "jobs/snes/f06_d02.json",
+            "jobs/pgpe/f01_d02.json",
+            "exdata/pgpe/f01_d02/x.info",
+            "exdata/pgpe/f06_d02",
+            "exdata/pgpe/f06_d02/../../snes/x",
+            "/etc/passwd",
+            "exdata/pgpe/f06_d02//x",
+            "summary.json",
+        ] {
+            assert!(!is_job_file(&cfg, &job, bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_jobs_files_are_its_results_and_its_coco_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = config();
+        let job = cfg.jobs()[0];
+        write_job(dir.path(), &cfg, &job, &[]).unwrap();
+        let coco = job_exdata(dir.path(), &cfg, &job).join("data_f1");
+        std::fs::create_dir_all(&coco).unwrap();
+        std::fs::write(coco.join("a.dat"), b"1 2\n").unwrap();
+        // another job's folder is not this job's
+        let other = job_exdata(dir.path(), &cfg, &cfg.jobs()[1]);
+        std::fs::create_dir_all(&other).unwrap();
+        std::fs::write(other.join("b.info"), b"x").unwrap();
+        let files = job_files(dir.path(), &cfg, &job).unwrap();
+        let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(
+            names,
+            ["exdata/snes/f01_d02/data_f1/a.dat", "jobs/snes/f01_d02.json"]
+        );
+        assert_eq!(files[0].1, b"1 2\n");
+        assert!(names.iter().all(|n| is_job_file(&cfg, &job, n)));
     }
 
     #[test]

@@ -126,16 +126,28 @@ fn one_line(e: &anyhow::Error) -> String {
     msg
 }
 
+/// A usage error of clap's on one line: its first paragraph (the error and, for missing
+/// arguments, the list of them that follows), without the usage and the tips.
+fn usage_line(text: &str) -> String {
+    let first: Vec<&str> = text
+        .lines()
+        .take_while(|l| !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    match first.is_empty() {
+        true => "error: bad arguments".into(),
+        false => first.join(" "),
+    }
+}
+
 fn main() -> ExitCode {
     #[cfg(unix)]
     default_sigpipe();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
-        // usage errors in one line (clap's first line names the argument); help and
-        // version print as usual
+        // usage errors in one line; help and version print as usual
         Err(e) if e.use_stderr() => {
-            let text = e.render().to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            eprintln!("{}", usage_line(&e.render().to_string()));
             return ExitCode::from(2);
         }
         Err(e) => e.exit(),
@@ -165,6 +177,21 @@ fn main() -> ExitCode {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_usage_error_is_one_line_that_names_what_is_missing() {
+        let e = Cli::try_parse_from(["pgpe", "bbob", "--out", "o", "--ack-wait", "1s"])
+            .err()
+            .unwrap();
+        let line = usage_line(&e.render().to_string());
+        assert!(line.starts_with("error: "), "{line}");
+        assert!(line.contains("--nats"), "{line}");
+        assert!(!line.contains("Usage"), "{line}");
+        let e = Cli::try_parse_from(["pgpe", "run", "--bogus"]).err().unwrap();
+        let line = usage_line(&e.render().to_string());
+        assert!(line.contains("--bogus") && !line.contains('\n'), "{line}");
+        assert_eq!(usage_line(""), "error: bad arguments");
+    }
 
     #[test]
     fn one_line_joins_the_chain_without_repeating_a_source() {

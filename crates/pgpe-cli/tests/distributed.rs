@@ -16,9 +16,9 @@ use std::time::{Duration, Instant};
 
 mod common;
 
+use common::nats::*;
 use common::*;
 
-const TOKEN: &str = "s3cret-token";
 
 /// A few seconds of work in every search space: a matrix PGPE, a streamed f32 PGPE
 /// (tasks carry a range of a stored population), REINFORCE (action noise and scores).
@@ -45,105 +45,6 @@ strategy = { kind = "pgpe", samples = 6, numbers = "f32", noise = "counter" }
 label = "REINFORCE"
 strategy = { kind = "reinforce" }
 "#;
-
-/// Kills a child process when dropped (a failed assertion leaves nothing running).
-struct Killed(Child);
-
-impl Drop for Killed {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-/// A private JetStream server: token auth, 127.0.0.1, a free port, its own store.
-struct Server {
-    process: Option<Killed>,
-    port: u16,
-    store: PathBuf,
-}
-
-impl Server {
-    /// Starts one, or `None` when `nats-server` is not installed (and not required).
-    fn start(dir: &Path) -> Option<Server> {
-        let found = Command::new("nats-server")
-            .arg("--version")
-            .output()
-            .is_ok_and(|o| o.status.success());
-        if !found {
-            assert!(
-                std::env::var_os("PGPE_REQUIRE_NATS").is_none(),
-                "nats-server is not installed (apt-get install nats-server)"
-            );
-            eprintln!("skipped: nats-server is not installed (apt-get install nats-server)");
-            return None;
-        }
-        let port = free_port();
-        let mut server = Server {
-            process: None,
-            port,
-            store: dir.join("nats-store"),
-        };
-        server.restart();
-        Some(server)
-    }
-
-    /// Starts the server (again, on the same port and store) and waits until it listens.
-    fn restart(&mut self) {
-        let child = Command::new("nats-server")
-            .args(["-js", "-a", "127.0.0.1", "-p", &self.port.to_string()])
-            .args(["--auth", TOKEN, "-sd"])
-            .arg(&self.store)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
-        self.process = Some(Killed(child));
-        let start = Instant::now();
-        while std::net::TcpStream::connect(("127.0.0.1", self.port)).is_err() {
-            assert!(
-                start.elapsed() < Duration::from_secs(10),
-                "nats-server did not start"
-            );
-            std::thread::sleep(Duration::from_millis(50));
-        }
-    }
-
-    /// Stops the server (SIGKILL; JetStream's files stay).
-    fn stop(&mut self) {
-        self.process = None;
-    }
-
-    fn url(&self) -> String {
-        format!("nats://{TOKEN}@127.0.0.1:{}", self.port)
-    }
-}
-
-/// A port nothing listens on right now.
-fn free_port() -> u16 {
-    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
-    listener.local_addr().unwrap().port()
-}
-
-/// `pgpe worker` in the background, its log in `dir/NAME.log`.
-fn worker(server: &Server, dir: &Path, name: &str) -> Killed {
-    let log = std::fs::File::create(dir.join(format!("{name}.log"))).unwrap();
-    let child = Command::new(env!("CARGO_BIN_EXE_pgpe"))
-        .args([
-            "worker",
-            "--nats",
-            &server.url(),
-            "--threads",
-            "1",
-            "--name",
-            name,
-        ])
-        .stdout(Stdio::null())
-        .stderr(log)
-        .spawn()
-        .unwrap();
-    Killed(child)
-}
 
 /// `pgpe run FILE --out OUT --quiet` with `extra` flags.
 fn run_cmd(file: &Path, out: &Path, extra: &[&str]) -> Command {

@@ -19,6 +19,10 @@
 //! A worker killed with tasks in hand never acknowledges them; after `ack_wait`
 //! JetStream hands them to another worker. A coordinator started for the same `job`
 //! removes the tasks a killed predecessor left in the queue.
+//!
+//! Whole jobs ([`Coordinator::run_jobs`]: a bbob problem set, which must run where COCO
+//! logs it) travel the same way on a stream of their own, one consumer per kind; a
+//! worker answers with the name of an object holding the files the job made.
 
 use std::collections::HashSet;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -38,7 +42,7 @@ use pgpe::{Error, Result};
 use serde::Serialize;
 
 use crate::connect::{NatsOptions, connect};
-use crate::wire::{self, Candidates, Reply, Setup, Task, TaskId};
+use crate::wire::{self, Candidates, JobReply, JobTask, Reply, Setup, Task, TaskId};
 
 /// The coordinator's knobs. `Default` is what `pgpe run --nats` uses.
 #[derive(Clone, Debug, PartialEq)]
@@ -115,42 +119,7 @@ pub(crate) async fn declare(
     })
     .await
     .map_err(|e| format!("the reply stream: {e}"))?;
-    let config = pull::Config {
-        durable_name: Some(wire::WORKERS.into()),
-        ack_policy: consumer::AckPolicy::Explicit,
-        ack_wait: tuning.ack_wait,
-        max_deliver: tuning.max_deliver,
-        max_ack_pending: -1,
-        ..Default::default()
-    };
-    let existing = tasks.get_consumer::<pull::Config>(wire::WORKERS).await;
-    match existing {
-        Ok(mut c) => {
-            let info = c
-                .info()
-                .await
-                .map_err(|e| format!("the workers' consumer: {e}"))?;
-            let now = &info.config;
-            if now.ack_wait != tuning.ack_wait || now.max_deliver != tuning.max_deliver {
-                // a knob changed: JetStream keeps the unacknowledged tasks in the stream,
-                // and the new consumer hands them out again
-                tasks
-                    .delete_consumer(wire::WORKERS)
-                    .await
-                    .map_err(|e| format!("the workers' consumer: {e}"))?;
-                tasks
-                    .create_consumer(config)
-                    .await
-                    .map_err(|e| format!("the workers' consumer: {e}"))?;
-            }
-        }
-        Err(_) => {
-            tasks
-                .create_consumer(config)
-                .await
-                .map_err(|e| format!("the workers' consumer: {e}"))?;
-        }
-    }
+    ensure_consumer(&tasks, wire::WORKERS, None, tuning).await?;
     let objects = match js.get_object_store(wire::OBJECTS).await {
         Ok(o) => o,
         Err(_) => js
@@ -164,6 +133,62 @@ pub(crate) async fn declare(
             .map_err(|e| format!("the object store: {e}"))?,
     };
     Ok((tasks, objects))
+}
+
+/// The durable pull consumer `name` of `stream` (only `filter`'s subjects, if given),
+/// made, or made again when `tuning`'s `ack_wait` or `max_deliver` changed.
+async fn ensure_consumer(
+    stream: &stream::Stream,
+    name: &str,
+    filter: Option<String>,
+    tuning: &Tuning,
+) -> std::result::Result<(), String> {
+    let config = pull::Config {
+        durable_name: Some(name.into()),
+        filter_subject: filter.unwrap_or_default(),
+        ack_policy: consumer::AckPolicy::Explicit,
+        ack_wait: tuning.ack_wait,
+        max_deliver: tuning.max_deliver,
+        max_ack_pending: -1,
+        ..Default::default()
+    };
+    let failed = |e: &dyn std::fmt::Display| format!("the consumer {name}: {e}");
+    if let Ok(mut c) = stream.get_consumer::<pull::Config>(name).await {
+        let info = c.info().await.map_err(|e| failed(&e))?;
+        let now = &info.config;
+        if now.ack_wait == tuning.ack_wait && now.max_deliver == tuning.max_deliver {
+            return Ok(());
+        }
+        // a knob changed: JetStream keeps the unacknowledged tasks in the stream, and
+        // the new consumer hands them out again
+        stream.delete_consumer(name).await.map_err(|e| failed(&e))?;
+    }
+    stream
+        .create_consumer(config)
+        .await
+        .map(|_| ())
+        .map_err(|e| failed(&e))
+}
+
+/// The stream of whole jobs and the consumer of `kind`'s jobs.
+async fn declare_jobs(
+    js: &jetstream::Context,
+    kind: &str,
+    tuning: &Tuning,
+) -> std::result::Result<stream::Stream, String> {
+    let jobs = js
+        .get_or_create_stream(stream::Config {
+            name: wire::JOB_STREAM.into(),
+            subjects: vec!["pgpe.jobs.>".into()],
+            retention: stream::RetentionPolicy::WorkQueue,
+            storage: stream::StorageType::File,
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| format!("the job stream: {e}"))?;
+    let filter = format!("pgpe.jobs.{kind}.>");
+    ensure_consumer(&jobs, &wire::job_consumer(kind), Some(filter), tuning).await?;
+    Ok(jobs)
 }
 
 struct Inner {
@@ -279,10 +304,100 @@ impl Coordinator {
             inner: self.inner.clone(),
             id,
             setup: key,
-            subject: wire::reply_subject(&inner.session, id),
             calls: 0,
-            replies: None,
-            seen: 0,
+            replies: Replies::new(wire::reply_subject(&inner.session, id)),
+        })
+    }
+
+    /// Plays whole jobs of `kind` (a bbob problem set) on the workers that can: publishes
+    /// `specs` on `pgpe.jobs.<kind>.<job>` and hands each job's files to `done`, with the
+    /// job's index, as they arrive — each job once, however often it was delivered —
+    /// and returns when every job is in. A job a worker could not play stops the set
+    /// with the worker's reason.
+    pub fn run_jobs(
+        &self,
+        kind: &str,
+        specs: &[serde_json::Value],
+        mut done: impl FnMut(usize, wire::Files) -> Result<()>,
+    ) -> Result<()> {
+        let inner = self.inner.clone();
+        inner.runtime.block_on(async {
+            let setup = |why: String| Error::Distributed {
+                message: format!("{}: {why}", inner.job),
+            };
+            let jobs = declare_jobs(&inner.js, kind, &inner.tuning)
+                .await
+                .map_err(setup)?;
+            let subject = wire::job_subject(kind, &inner.job);
+            // the jobs a killed predecessor left in the queue
+            jobs.purge()
+                .filter(subject.clone())
+                .await
+                .map_err(|e| setup(format!("removing old jobs: {e}")))?;
+            let id = inner.evaluators.fetch_add(1, Ordering::Relaxed);
+            let mut replies = Replies::new(wire::reply_subject(&inner.session, id));
+            replies.listen(&inner).await?;
+            let frames = (0..specs.len())
+                .map(|k| {
+                    let task = JobTask {
+                        id: TaskId {
+                            session: inner.session.clone(),
+                            evaluator: id,
+                            call: 1,
+                            chunk: k as u32,
+                        },
+                        reply_to: replies.subject.clone(),
+                        spec: specs[k].clone(),
+                    };
+                    wire::encode(&task, &[])
+                })
+                .collect();
+            publish_all(&inner, &subject, frames).await?;
+            let mut got = vec![false; specs.len()];
+            let mut missing = specs.len();
+            while missing > 0 {
+                let waiting = || format!("{missing} of {} {kind} jobs", specs.len());
+                let Some(message) = replies.next(&inner, waiting).await? else {
+                    continue;
+                };
+                let (reply, _): (JobReply, Vec<f64>) =
+                    wire::decode(&message.payload).map_err(|e| Error::Distributed {
+                        message: format!("a reply that does not read: {e}"),
+                    })?;
+                if reply.id.session != inner.session || reply.id.evaluator != id {
+                    continue;
+                }
+                let k = reply.id.chunk as usize;
+                match got.get(k) {
+                    Some(false) => {}
+                    // a second answer (the job delivered again after a slow worker)
+                    Some(true) => continue,
+                    None => {
+                        return Err(Error::Distributed {
+                            message: format!(
+                                "worker {:?} answered {kind} job {k}, which was never sent",
+                                reply.worker
+                            ),
+                        });
+                    }
+                }
+                let key = reply.outcome.map_err(|why| Error::Distributed {
+                    message: format!(
+                        "worker {:?} could not play {kind} job {k}: {why}",
+                        reply.worker
+                    ),
+                })?;
+                let object = get_object(&inner, &key).await?;
+                let files = wire::decode_files(&object).map_err(|e| Error::Distributed {
+                    message: format!("the files of {kind} job {k}: {e}"),
+                })?;
+                done(k, files)?;
+                got[k] = true;
+                missing -= 1;
+                // best effort: the bucket's age limit removes what a failure leaves
+                let _ = inner.objects.delete(&key).await;
+            }
+            Ok(())
         })
     }
 }
@@ -303,6 +418,19 @@ async fn put_object(inner: &Inner, key: &str, bytes: &[u8]) -> Result<()> {
         match inner.objects.put(key, &mut &bytes[..]).await {
             Ok(_) => return Ok(()),
             Err(e) => give_up_after(inner, start, format!("storing {key}: {e}")).await?,
+        }
+    }
+}
+
+/// Reads an object, retrying while the server is away (up to the patience); an object
+/// that is not there is an error at once.
+async fn get_object(inner: &Inner, key: &str) -> Result<Vec<u8>> {
+    let start = Instant::now();
+    loop {
+        match crate::worker::read_object(&inner.objects, key).await {
+            Ok(bytes) => return Ok(bytes),
+            Err((why, true)) => return Err(Error::Distributed { message: why }),
+            Err((why, false)) => give_up_after(inner, start, why).await?,
         }
     }
 }
@@ -334,11 +462,8 @@ pub struct NatsEvaluator {
     inner: Arc<Inner>,
     id: u64,
     setup: String,
-    subject: String,
     calls: u64,
-    replies: Option<pull::Ordered>,
-    /// The reply stream's sequence of the last reply read (0: none yet).
-    seen: u64,
+    replies: Replies,
 }
 
 impl Evaluator for NatsEvaluator {
@@ -468,40 +593,114 @@ pub(crate) fn chunks(n: usize, batch: usize) -> Vec<(usize, usize)> {
         .collect()
 }
 
-impl NatsEvaluator {
-    /// How the replies of this evaluator are read: an ordered consumer of its subject,
-    /// made before its first tasks go out (so it sees every reply).
-    async fn replies(&mut self) -> Result<&mut pull::Ordered> {
-        if self.replies.is_none() {
-            let deliver_policy = match self.seen {
-                0 => consumer::DeliverPolicy::All,
-                s => consumer::DeliverPolicy::ByStartSequence {
-                    start_sequence: s + 1,
-                },
-            };
-            let config = pull::OrderedConfig {
-                filter_subject: self.subject.clone(),
-                deliver_policy,
-                ..Default::default()
-            };
-            let start = Instant::now();
-            let stream = loop {
-                let made = match self.inner.replies.create_consumer(config.clone()).await {
-                    Ok(c) => c.messages().await.map_err(|e| e.to_string()),
-                    Err(e) => Err(e.to_string()),
-                };
-                match made {
-                    Ok(s) => break s,
-                    Err(e) => {
-                        give_up_after(&self.inner, start, format!("reading replies: {e}")).await?
-                    }
-                }
-            };
-            self.replies = Some(stream);
+/// How an evaluator (or a set of jobs) reads its replies: an ordered consumer of its
+/// subject, made before its tasks go out (so it sees every reply), and made again
+/// after a silence, from after the last reply it saw.
+struct Replies {
+    subject: String,
+    stream: Option<pull::Ordered>,
+    /// The reply stream's sequence of the last reply read (0: none yet).
+    seen: u64,
+    quiet_since: Instant,
+    reminded: Duration,
+}
+
+impl Replies {
+    fn new(subject: String) -> Self {
+        Replies {
+            subject,
+            stream: None,
+            seen: 0,
+            quiet_since: Instant::now(),
+            reminded: Duration::ZERO,
         }
-        Ok(self.replies.as_mut().expect("made above"))
     }
 
+    /// Makes the consumer if there is none, and starts the clock of the reminders: call
+    /// before the tasks whose replies are awaited go out.
+    async fn listen(&mut self, inner: &Inner) -> Result<()> {
+        self.quiet_since = Instant::now();
+        self.reminded = Duration::ZERO;
+        self.open(inner).await
+    }
+
+    /// Makes the consumer if there is none.
+    async fn open(&mut self, inner: &Inner) -> Result<()> {
+        if self.stream.is_some() {
+            return Ok(());
+        }
+        let deliver_policy = match self.seen {
+            0 => consumer::DeliverPolicy::All,
+            s => consumer::DeliverPolicy::ByStartSequence {
+                start_sequence: s + 1,
+            },
+        };
+        let config = pull::OrderedConfig {
+            filter_subject: self.subject.clone(),
+            deliver_policy,
+            ..Default::default()
+        };
+        let start = Instant::now();
+        loop {
+            let made = match inner.replies.create_consumer(config.clone()).await {
+                Ok(c) => c.messages().await.map_err(|e| e.to_string()),
+                Err(e) => Err(e.to_string()),
+            };
+            match made {
+                Ok(s) => {
+                    self.stream = Some(s);
+                    return Ok(());
+                }
+                Err(e) => give_up_after(inner, start, format!("reading replies: {e}")).await?,
+            }
+        }
+    }
+
+    /// The next reply on the subject, or `None` after [`REREAD`] of silence (the
+    /// consumer is then made again: perhaps the server was away and the consumer with
+    /// it). After every `remind` of silence, says on stderr what is `waiting`.
+    async fn next(
+        &mut self,
+        inner: &Inner,
+        waiting: impl Fn() -> String,
+    ) -> Result<Option<jetstream::Message>> {
+        self.open(inner).await?;
+        let stream = self.stream.as_mut().expect("made above");
+        let next = tokio::time::timeout(REREAD, stream.next()).await;
+        let message = match next {
+            Err(_) => {
+                self.stream = None;
+                let quiet = self.quiet_since.elapsed();
+                if quiet >= self.reminded + inner.tuning.remind {
+                    self.reminded = quiet;
+                    eprintln!(
+                        "waiting for workers: {} unanswered for {:.0?}",
+                        waiting(),
+                        Duration::from_secs(quiet.as_secs())
+                    );
+                }
+                return Ok(None);
+            }
+            Ok(None) => {
+                return Err(Error::Distributed {
+                    message: "the reply stream ended".into(),
+                });
+            }
+            // a missed heartbeat or a recreated consumer while the server is away: the
+            // ordered consumer goes on from where it was
+            Ok(Some(Err(_))) => return Ok(None),
+            Ok(Some(Ok(m))) => m,
+        };
+        self.quiet_since = Instant::now();
+        self.reminded = Duration::ZERO;
+        if let Ok(info) = message.info() {
+            self.seen = self.seen.max(info.stream_sequence);
+        }
+        Ok(Some(message))
+    }
+}
+
+impl NatsEvaluator {
     async fn play(
         &mut self,
         pop: &Population,
@@ -520,7 +719,7 @@ impl NatsEvaluator {
         if stored {
             put_object(&inner, &key, &wire::encode_population(pop)).await?;
         }
-        self.replies().await?;
+        self.replies.listen(&inner).await?;
         let subject = wire::task_subject(&inner.job);
         let mut row = Vec::new();
         let mut frames = Vec::with_capacity(cut.len());
@@ -533,7 +732,7 @@ impl NatsEvaluator {
                     chunk: k as u32,
                 },
                 setup: self.setup.clone(),
-                reply_to: self.subject.clone(),
+                reply_to: self.replies.subject.clone(),
                 seeds: seeds[first..first + count].to_vec(),
                 noise: pop.action_noise().cloned(),
                 candidates: match stored {
@@ -556,43 +755,17 @@ impl NatsEvaluator {
         publish_all(&inner, &subject, frames).await?;
         let mut collector = Collector::new(self.calls, cut);
         let width = pop.score_dim();
-        let mut quiet_since = Instant::now();
-        let mut reminded = Duration::ZERO;
         while collector.missing() > 0 {
-            let replies = self.replies().await?;
-            let next = tokio::time::timeout(REREAD, replies.next()).await;
-            let message = match next {
-                Err(_) => {
-                    // silence: perhaps the server was away and the consumer with it;
-                    // read the subject again after the last reply seen
-                    self.replies = None;
-                    let quiet = quiet_since.elapsed();
-                    if quiet >= reminded + inner.tuning.remind {
-                        reminded = quiet;
-                        eprintln!(
-                            "waiting for workers: {} of {} tasks of a generation unanswered for {:.0?}",
-                            collector.missing(),
-                            collector.chunks.len(),
-                            Duration::from_secs(quiet.as_secs())
-                        );
-                    }
-                    continue;
-                }
-                Ok(None) => {
-                    return Err(Error::Distributed {
-                        message: "the reply stream ended".into(),
-                    });
-                }
-                // a missed heartbeat or a recreated consumer while the server is away:
-                // the ordered consumer goes on from where it was
-                Ok(Some(Err(_))) => continue,
-                Ok(Some(Ok(m))) => m,
+            let waiting = || {
+                format!(
+                    "{} of {} tasks of a generation",
+                    collector.missing(),
+                    collector.chunks.len()
+                )
             };
-            quiet_since = Instant::now();
-            reminded = Duration::ZERO;
-            if let Ok(info) = message.info() {
-                self.seen = self.seen.max(info.stream_sequence);
-            }
+            let Some(message) = self.replies.next(&inner, waiting).await? else {
+                continue;
+            };
             let (reply, values): (Reply, Vec<f64>) = match wire::decode(&message.payload) {
                 Ok(r) => r,
                 Err(e) => {

@@ -9,6 +9,9 @@
 //!   [`pgpe::eval::MakeEvaluator`]: [`pgpe::output::run_in_folder_with`] and
 //!   [`pgpe::experiment::run_one`] play through its [`NatsEvaluator`]s unchanged.
 //! - [`run_worker`] pulls tasks, plays them, publishes the replies and acknowledges.
+//! - Whole jobs (a bbob problem set, which must run where COCO logs it): the
+//!   coordinator's [`Coordinator::run_jobs`] hands them to the workers given a
+//!   [`JobRunner`] of their kind and receives the files they made.
 //! - [`NatsOptions`] / [`connect()`]: the URL with its credentials, credentials files and
 //!   TLS, a bounded first connection.
 //!
@@ -22,4 +25,4 @@ mod worker;
 
 pub use connect::{NatsOptions, connect};
 pub use coordinator::{Coordinator, NatsEvaluator, Tuning};
-pub use worker::{WorkerOptions, run_worker};
+pub use worker::{JobRunner, WorkerOptions, run_worker};

@@ -1,13 +1,18 @@
 //! # The messages between a coordinator and its workers
 //!
-//! Two JetStream streams and one object store carry everything:
+//! Three JetStream streams and one object store carry everything:
 //!
 //! ```text
 //! PGPE_TASKS    subjects pgpe.tasks.<job>            work queue, one durable pull
 //!               consumer `pgpe-workers` shared by every worker
+//! PGPE_JOBS     subjects pgpe.jobs.<kind>.<job>      work queue of whole jobs (a bbob
+//!               problem set), one durable pull consumer `pgpe-jobs-<kind>` per kind,
+//!               pulled by the workers that can play that kind
 //! PGPE_REPLIES  subjects pgpe.replies.<session>.<n>  one ordered consumer per evaluator
-//! pgpe-objects  object store: setups (environment + controller, keyed by content)
-//!               and populations too large for a task, or streamed (μ, σ, noise key)
+//!               (or per set of jobs)
+//! pgpe-objects  object store: setups (environment + controller, keyed by content),
+//!               populations too large for a task, or streamed (μ, σ, noise key), and
+//!               the files a job made
 //! ```
 //!
 //! A message is a frame: the length of a JSON header (u32, little-endian), the header,
@@ -31,8 +36,20 @@ pub const TASK_STREAM: &str = "PGPE_TASKS";
 pub const REPLY_STREAM: &str = "PGPE_REPLIES";
 /// The durable pull consumer every worker pulls tasks from.
 pub const WORKERS: &str = "pgpe-workers";
-/// The object store of setups and stored populations.
+/// The object store of setups, stored populations and the files of jobs.
 pub const OBJECTS: &str = "pgpe-objects";
+/// The work-queue stream of whole jobs.
+pub const JOB_STREAM: &str = "PGPE_JOBS";
+
+/// The durable pull consumer of the jobs of one kind.
+pub fn job_consumer(kind: &str) -> String {
+    format!("pgpe-jobs-{kind}")
+}
+
+/// The subject of the jobs of one kind of one coordinator's `job`.
+pub fn job_subject(kind: &str, job: &str) -> String {
+    format!("pgpe.jobs.{kind}.{job}")
+}
 
 /// The subject of a job's tasks (`job`: a name for one experiment, the same when it is
 /// resumed).
@@ -109,6 +126,83 @@ pub struct Reply {
     pub count: usize,
     /// Values per score row (0 without action noise).
     pub score_dim: usize,
+}
+
+/// A whole job's header (no values follow): what to play, as the job's kind reads it,
+/// and where to answer. `id.chunk` is the job's index in its set.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobTask {
+    /// Which job this is.
+    pub id: TaskId,
+    /// The subject of the reply.
+    pub reply_to: String,
+    /// The job, in the form its kind's runner reads.
+    pub spec: serde_json::Value,
+}
+
+/// The answer to a [`JobTask`]: the object that holds the files it made
+/// ([`encode_files`]), or why it could not be played.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobReply {
+    /// The job answered.
+    pub id: TaskId,
+    /// The worker that played it.
+    pub worker: String,
+    /// The files made: the object's name, or the reason there are none.
+    pub outcome: std::result::Result<String, String>,
+}
+
+/// Files by their path relative to the job's output folder, with their bytes.
+pub type Files = Vec<(String, Vec<u8>)>;
+
+/// The name of the object holding the files of job `id`.
+pub fn files_key(id: &TaskId) -> String {
+    format!("files-{}-{}-{}", id.session, id.evaluator, id.chunk)
+}
+
+/// Files as one object: the header's JSON length (u32 LE), the header (names and
+/// lengths), then the bytes of each file in turn.
+pub fn encode_files(files: &Files) -> Vec<u8> {
+    let header: Vec<(&str, usize)> = files.iter().map(|(n, b)| (n.as_str(), b.len())).collect();
+    let json = serde_json::to_vec(&header).expect("names and lengths always serialise");
+    let total: usize = files.iter().map(|(_, b)| b.len()).sum();
+    let mut out = Vec::with_capacity(4 + json.len() + total);
+    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+    out.extend_from_slice(&json);
+    for (_, bytes) in files {
+        out.extend_from_slice(bytes);
+    }
+    out
+}
+
+/// Reads files back; errors say what does not fit.
+pub fn decode_files(object: &[u8]) -> Result<Files, String> {
+    let len: [u8; 4] = object
+        .get(..4)
+        .and_then(|b| b.try_into().ok())
+        .ok_or("an object shorter than its length field")?;
+    let len = u32::from_le_bytes(len) as usize;
+    let json = object
+        .get(4..4 + len)
+        .ok_or_else(|| format!("a header of {len} bytes in an object of {}", object.len()))?;
+    let header: Vec<(String, usize)> =
+        serde_json::from_slice(json).map_err(|e| format!("header: {e}"))?;
+    let mut rest = &object[4 + len..];
+    let mut files = Vec::with_capacity(header.len());
+    for (name, n) in header {
+        if n > rest.len() {
+            return Err(format!("{name}: {n} bytes, {} left", rest.len()));
+        }
+        let (bytes, after) = rest.split_at(n);
+        files.push((name, bytes.to_vec()));
+        rest = after;
+    }
+    match rest.is_empty() {
+        true => Ok(files),
+        false => Err(format!("{} bytes after the last file", rest.len())),
+    }
 }
 
 /// What a setup object holds: the environment's settings and the controller.
@@ -297,6 +391,44 @@ mod tests {
         assert!(bytes.len() < 6 * 8 + 64, "{}", bytes.len());
         assert_eq!(decode_population(&bytes).unwrap(), pop);
         assert!(decode_population(&bytes[..bytes.len() - 8]).is_err());
+    }
+
+    #[test]
+    fn files_read_back_whole_and_torn_objects_are_errors() {
+        let files: Files = vec![
+            ("exdata/a/f01_d02/x.info".into(), b"line\n".to_vec()),
+            ("empty".into(), Vec::new()),
+            ("jobs/a/f01_d02.json".into(), vec![0, 255, 10]),
+        ];
+        let object = encode_files(&files);
+        assert_eq!(decode_files(&object).unwrap(), files);
+        assert_eq!(decode_files(&encode_files(&Vec::new())).unwrap(), Files::new());
+        assert!(decode_files(&object[..object.len() - 1]).is_err());
+        let mut longer = object.clone();
+        longer.push(0);
+        assert!(decode_files(&longer).unwrap_err().contains("after the last file"));
+        assert!(decode_files(&object[..3]).is_err());
+    }
+
+    #[test]
+    fn a_job_and_its_reply_travel_as_frames() {
+        let task = JobTask {
+            id: id(),
+            reply_to: reply_subject("s", 3),
+            spec: serde_json::json!({ "job": 4 }),
+        };
+        let (back, values): (JobTask, Vec<f64>) = decode(&encode(&task, &[])).unwrap();
+        assert_eq!(back, task);
+        assert!(values.is_empty());
+        let reply = JobReply {
+            id: id(),
+            worker: "w".into(),
+            outcome: Err("COCO failed".into()),
+        };
+        let (back, _): (JobReply, Vec<f64>) = decode(&encode(&reply, &[])).unwrap();
+        assert_eq!(back, reply);
+        assert_eq!(files_key(&id()), "files-s-3-2");
+        assert_eq!(job_subject("bbob", "run-1"), "pgpe.jobs.bbob.run-1");
     }
 
     #[test]

@@ -9,6 +9,10 @@
 //! episode batch plays, the slot tells JetStream the task is in progress, so long
 //! episodes are not handed out twice.
 //!
+//! Whole jobs ([`JobRunner`]: a bbob problem set) are pulled by their own slots, one
+//! set of `threads` per kind the worker can play, from their kind's consumer; a job's
+//! files go to the object store and the reply names them.
+//!
 //! Setups (environment + controller) and stored populations are read from the object
 //! store once and kept (the last few). A worker that starts before any coordinator
 //! waits for the task queue to appear; when the server goes away it keeps trying, and
@@ -20,7 +24,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use async_nats::jetstream::consumer::{PullConsumer, pull};
-use async_nats::jetstream::object_store::ObjectStore;
+use async_nats::jetstream::object_store::{GetErrorKind, ObjectStore};
 use async_nats::jetstream::{self, AckKind};
 use futures_util::StreamExt;
 use pgpe::env::MakeEnv;
@@ -31,7 +35,7 @@ use serde::de::DeserializeOwned;
 use tokio::io::AsyncReadExt;
 
 use crate::connect::{NatsOptions, connect};
-use crate::wire::{self, Candidates, Reply, Setup, Task};
+use crate::wire::{self, Candidates, JobReply, JobTask, Reply, Setup, Task};
 
 /// A worker's settings.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -61,6 +65,18 @@ impl Default for WorkerOptions {
     fn default() -> Self {
         WorkerOptions::new()
     }
+}
+
+/// Whole jobs of one kind that a worker can play besides episodes (a bbob problem set
+/// on COCO's code): `run` gets a job's spec and returns the files it made, or why it
+/// cannot. It may take minutes; the slot tells JetStream meanwhile that the job is in
+/// progress.
+#[derive(Clone, Copy, Debug)]
+pub struct JobRunner {
+    /// The kind, as coordinators name it.
+    pub kind: &'static str,
+    /// Plays one job.
+    pub run: fn(&serde_json::Value) -> std::result::Result<wire::Files, String>,
 }
 
 /// How many setups and stored populations a worker keeps.
@@ -93,12 +109,14 @@ impl<T> Cache<T> {
     }
 }
 
-/// Plays tasks until the process is stopped. Returns only on an error before the first
-/// connection (a bad URL, refused credentials, an unreachable server); everything after
-/// is retried. `log` gets one line per event worth a person's notice.
+/// Plays tasks, and the whole jobs of the kinds in `jobs`, until the process is
+/// stopped. Returns only on an error before the first connection (a bad URL, refused
+/// credentials, an unreachable server); everything after is retried. `log` gets one
+/// line per event worth a person's notice.
 pub fn run_worker<E>(
     nats: &NatsOptions,
     opts: &WorkerOptions,
+    jobs: &[JobRunner],
     log: &(dyn Fn(&str) + Sync),
 ) -> Result<()>
 where
@@ -114,8 +132,9 @@ where
             ..nats.clone()
         };
         let client = connect(&named).await?;
+        let kinds: String = jobs.iter().map(|j| format!(", {} jobs", j.kind)).collect();
         log(&format!(
-            "worker {} connected to {} with {} slot(s)",
+            "worker {} connected to {} with {} slot(s): episodes{kinds}",
             opts.name,
             nats.url_shown(),
             opts.threads
@@ -131,8 +150,12 @@ where
         });
         let mut slots = Vec::new();
         for _ in 0..opts.threads {
-            let shared = shared.clone();
-            slots.push(tokio::spawn(async move { slot(shared).await }));
+            let episodes = shared.clone();
+            slots.push(tokio::spawn(async move { slot(episodes).await }));
+            for &runner in jobs {
+                let jobs = shared.clone();
+                slots.push(tokio::spawn(async move { job_slot(jobs, runner).await }));
+            }
         }
         let mut waited = false;
         loop {
@@ -192,13 +215,65 @@ impl<E> Shared<E> {
     }
 }
 
-/// The workers' consumer, once a coordinator has made it.
-async fn consumer(js: &jetstream::Context) -> Option<PullConsumer> {
-    let stream = js.get_stream(wire::TASK_STREAM).await.ok()?;
-    stream
-        .get_consumer::<pull::Config>(wire::WORKERS)
-        .await
-        .ok()
+/// A stream's durable consumer, once a coordinator has made it.
+async fn consumer(js: &jetstream::Context, stream: &str, name: &str) -> Option<PullConsumer> {
+    let stream = js.get_stream(stream).await.ok()?;
+    stream.get_consumer::<pull::Config>(name).await.ok()
+}
+
+/// How long a consumer lets a task wait for its acknowledgement.
+fn ack_wait(consumer: &PullConsumer) -> Duration {
+    match consumer.cached_info().config.ack_wait {
+        d if d.is_zero() => Duration::from_secs(30),
+        d => d,
+    }
+}
+
+/// What one pull gave.
+enum Pulled {
+    Task(jetstream::Message),
+    /// The pull expired with the queue empty.
+    Nothing,
+    /// The consumer or the server went away: look it up again.
+    Lost,
+}
+
+/// Pulls one message, waiting a few seconds.
+async fn pull_one(consumer: &PullConsumer) -> Pulled {
+    let batch = consumer
+        .batch()
+        .max_messages(1)
+        .expires(Duration::from_secs(5))
+        .messages()
+        .await;
+    let Ok(mut batch) = batch else {
+        return Pulled::Lost;
+    };
+    // the server answers an expired pull itself; a server that went away does not, and
+    // the slot asks again
+    match tokio::time::timeout(Duration::from_secs(7), batch.next()).await {
+        Ok(Some(Ok(m))) => Pulled::Task(m),
+        Ok(None) => Pulled::Nothing,
+        Ok(Some(Err(_))) | Err(_) => Pulled::Lost,
+    }
+}
+
+/// Waits for blocking work, telling JetStream every third of `ack_wait` that `message`
+/// is in progress.
+async fn in_progress<T: Send + 'static>(
+    work: tokio::task::JoinHandle<T>,
+    message: &jetstream::Message,
+    ack_wait: Duration,
+) -> std::result::Result<T, String> {
+    tokio::pin!(work);
+    let mut tick = tokio::time::interval(ack_wait / 3);
+    tick.tick().await;
+    loop {
+        tokio::select! {
+            done = &mut work => return done.map_err(|e| format!("the work panicked: {e}")),
+            _ = tick.tick() => { let _ = message.ack_with(AckKind::Progress).await; }
+        }
+    }
 }
 
 /// One slot: pull, play, reply, acknowledge, for ever.
@@ -208,30 +283,17 @@ where
 {
     let mut evaluator: Option<(String, SequentialEvaluator)> = None;
     loop {
-        let Some(consumer) = consumer(&shared.js).await else {
+        let Some(consumer) = consumer(&shared.js, wire::TASK_STREAM, wire::WORKERS).await else {
             shared.note(Note::Waiting);
             tokio::time::sleep(Duration::from_secs(1)).await;
             continue;
         };
-        let ack_wait = match consumer.cached_info().config.ack_wait {
-            d if d.is_zero() => Duration::from_secs(30),
-            d => d,
-        };
+        let ack_wait = ack_wait(&consumer);
         loop {
-            let batch = consumer
-                .batch()
-                .max_messages(1)
-                .expires(Duration::from_secs(5))
-                .messages()
-                .await;
-            let Ok(mut batch) = batch else { break };
-            // the server answers an expired pull itself; a server that went away does
-            // not, and the slot asks again
-            let next = tokio::time::timeout(Duration::from_secs(7), batch.next()).await;
-            let message = match next {
-                Ok(Some(Ok(m))) => m,
-                Ok(None) => continue,
-                Ok(Some(Err(_))) | Err(_) => break,
+            let message = match pull_one(&consumer).await {
+                Pulled::Task(m) => m,
+                Pulled::Nothing => continue,
+                Pulled::Lost => break,
             };
             match play(
                 &shared,
@@ -273,15 +335,99 @@ async fn publish(js: &jetstream::Context, subject: String, frame: Vec<u8>) {
     }
 }
 
-/// Reads an object whole.
-async fn read_object(objects: &ObjectStore, key: &str) -> std::result::Result<Vec<u8>, String> {
-    let mut object = objects.get(key).await.map_err(|e| format!("{key}: {e}"))?;
+/// Reads an object whole; the error says why, and whether the object is not there.
+pub(crate) async fn read_object(
+    objects: &ObjectStore,
+    key: &str,
+) -> std::result::Result<Vec<u8>, (String, bool)> {
+    let mut object = objects.get(key).await.map_err(|e| {
+        let missing = e.kind() == GetErrorKind::NotFound;
+        (format!("{key}: {e}"), missing)
+    })?;
     let mut bytes = Vec::new();
     object
         .read_to_end(&mut bytes)
         .await
-        .map_err(|e| format!("{key}: {e}"))?;
+        .map_err(|e| (format!("{key}: {e}"), false))?;
     Ok(bytes)
+}
+
+/// One job slot: pull a job of `runner`'s kind, play it, store its files, reply,
+/// acknowledge, for ever.
+async fn job_slot<E>(shared: Arc<Shared<E>>, runner: JobRunner) {
+    let name = wire::job_consumer(runner.kind);
+    loop {
+        let Some(consumer) = consumer(&shared.js, wire::JOB_STREAM, &name).await else {
+            tokio::time::sleep(Duration::from_secs(1)).await;
+            continue;
+        };
+        let ack_wait = ack_wait(&consumer);
+        loop {
+            let message = match pull_one(&consumer).await {
+                Pulled::Task(m) => m,
+                Pulled::Nothing => continue,
+                Pulled::Lost => break,
+            };
+            let delivered = message.info().map_or(1, |i| i.delivered);
+            if delivered > 1 {
+                shared.note(Note::Say(format!(
+                    "took over a {} job another worker held (delivery {delivered})",
+                    runner.kind
+                )));
+            }
+            match play_job(&shared, runner, &message, ack_wait).await {
+                Ok((subject, frame)) => {
+                    publish(&shared.js, subject, frame).await;
+                    let _ = message.ack().await;
+                }
+                Err(why) => {
+                    shared.note(Note::Say(format!("dropped a {} job: {why}", runner.kind)));
+                    let _ = message.ack_with(AckKind::Term).await;
+                }
+            }
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+}
+
+/// Plays one job and returns its reply's subject and frame (the job's files stored, or
+/// why it could not be played); the error says why the message is not a job at all.
+async fn play_job<E>(
+    shared: &Shared<E>,
+    runner: JobRunner,
+    message: &jetstream::Message,
+    ack_wait: Duration,
+) -> std::result::Result<(String, Vec<u8>), String> {
+    let (task, _): (JobTask, Vec<f64>) = wire::decode(&message.payload)?;
+    let spec = task.spec.clone();
+    let playing = tokio::task::spawn_blocking(move || (runner.run)(&spec));
+    let outcome = match in_progress(playing, message, ack_wait).await? {
+        Ok(files) => {
+            let key = wire::files_key(&task.id);
+            let object = wire::encode_files(&files);
+            store(&shared.js, &key, &object).await;
+            Ok(key)
+        }
+        Err(why) => Err(why),
+    };
+    let reply = JobReply {
+        id: task.id,
+        worker: shared.name.clone(),
+        outcome,
+    };
+    Ok((task.reply_to, wire::encode(&reply, &[])))
+}
+
+/// Stores an object, retrying while the server is away (as [`publish`]).
+async fn store(js: &jetstream::Context, key: &str, bytes: &[u8]) {
+    loop {
+        if let Ok(objects) = js.get_object_store(wire::OBJECTS).await
+            && objects.put(key, &mut &bytes[..]).await.is_ok()
+        {
+            return;
+        }
+        tokio::time::sleep(Duration::from_millis(500)).await;
+    }
 }
 
 /// Plays one task and returns its reply's subject and frame; the error says why it cannot be played.
@@ -304,7 +450,7 @@ where
     let setup = match shared.setups.get(&task.setup) {
         Some(s) => s,
         None => {
-            let bytes = read_object(&objects, &task.setup).await?;
+            let bytes = read_object(&objects, &task.setup).await.map_err(|e| e.0)?;
             let setup: Setup<E> =
                 serde_json::from_slice(&bytes).map_err(|e| format!("setup {}: {e}", task.setup))?;
             let setup = Arc::new(setup);
@@ -326,7 +472,7 @@ where
             let whole = match shared.populations.get(key) {
                 Some(p) => p,
                 None => {
-                    let bytes = read_object(&objects, key).await?;
+                    let bytes = read_object(&objects, key).await.map_err(|e| e.0)?;
                     let p = wire::decode_population(&bytes).map_err(|e| format!("{key}: {e}"))?;
                     let p = Arc::new(p);
                     shared.populations.put(key, p.clone());
@@ -372,15 +518,7 @@ where
             .evaluate_scored(&pop, &seeds, &mut returns, &mut scores);
         (slot, played.map(|_| (returns, scores)))
     });
-    tokio::pin!(playing);
-    let mut tick = tokio::time::interval(ack_wait / 3);
-    tick.tick().await;
-    let (slot, played) = loop {
-        tokio::select! {
-            done = &mut playing => break done.map_err(|e| format!("the episodes panicked: {e}"))?,
-            _ = tick.tick() => { let _ = message.ack_with(AckKind::Progress).await; }
-        }
-    };
+    let (slot, played) = in_progress(playing, message, ack_wait).await?;
     *evaluator = Some(slot);
     let (mut values, scores) = played.map_err(|e| e.to_string())?;
     values.extend_from_slice(&scores);

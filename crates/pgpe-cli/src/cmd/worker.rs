@@ -1,6 +1,7 @@
 //! `pgpe worker`: plays the episodes of distributed runs (`pgpe run … --nats URL`,
 //! `pgpe train … --nats URL`) pulled from a NATS JetStream queue
-//! ([`pgpe_dist::run_worker`]), and the NATS flags those commands share.
+//! ([`pgpe_dist::run_worker`]), and, when built with the feature `bbob`, the jobs of
+//! `pgpe bbob … --nats URL`; and the NATS flags those commands share.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -139,7 +140,7 @@ pub fn run(args: WorkerArgs) -> Result<()> {
         worker.name = name;
     }
     let log = |line: &str| eprintln!("{line}");
-    run_worker::<EnvConfig>(&opts, &worker, &log)?;
+    run_worker::<EnvConfig>(&opts, &worker, &super::bbob::job_runners(), &log)?;
     Ok(())
 }
 

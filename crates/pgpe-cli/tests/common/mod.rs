@@ -4,6 +4,8 @@
 // Each test crate compiles this module on its own and uses only some of it.
 #![allow(dead_code)]
 
+pub mod nats;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
