@@ -94,6 +94,30 @@ impl PyController {
         Ok(())
     }
 
+    /// The parameters that make this controller act on raw observations x as it acts on
+    /// (x − mean)/std ([`PolicySpec::fold_standardization`]; a new array, θ itself
+    /// unchanged). Errors name `obs_norm` (a linear controller without bias cannot take
+    /// the mean).
+    fn fold_obs_norm<'py>(
+        &self,
+        py: Python<'py>,
+        mean: PyReadonlyArray1<'_, f64>,
+        std: PyReadonlyArray1<'_, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let (mean, std) = (mean.as_slice()?, std.as_slice()?);
+        let act_dim = self.action.len();
+        let folded = guard(|| {
+            self.spec
+                .fold_standardization(self.obs_dim, act_dim, &self.params, mean, std)
+                .map_err(|e| {
+                    PyValueError::new_err(format!(
+                        "invalid value for `obs_norm`: cannot be folded into the controller ({e})"
+                    ))
+                })
+        })?;
+        Ok(PyArray1::from_vec(py, folded))
+    }
+
     /// Clears the episode state (the Jordan context): call at every episode start.
     fn reset(&mut self) {
         self.policy.reset();

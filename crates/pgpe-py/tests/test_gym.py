@@ -65,6 +65,44 @@ def test_obs_norm_is_folded_into_a_saved_linear_controller(tmp_path):
         obs, *_ = env.step(env.action_space.sample())
 
 
+def test_a_jordan_controller_with_obs_norm_saves_for_pgpe_eval(tmp_path, pgpe_cli):
+    ship = {"max_steps": 50}
+    r = pgpe.gym.train("pgpe/ShipSteering-v0", episodes=24, seed=3, policy="jordan", hidden=3, obs_norm=True, env_kwargs=ship, progress=False)
+    assert r.controller.policy == {"kind": "jordan", "hidden": 3, "output": "tanh"}
+    mean, std = r.controller.obs_norm
+    assert mean.shape == (3,) and np.all(std > 0)
+    path = tmp_path / "j.json"
+    r.save(path)
+    saved = json.loads(path.read_text())
+    assert saved["policy"] == r.controller.policy and saved["env"]["max_steps"] == 50
+    assert len(saved["center"]) == r.center.size == 3 * 5 + 3 + 2 * 3 + 2
+    plain = pgpe.gym.load(path)
+    assert plain.obs_norm is None
+    # the saved controller on raw observations acts as the trained one on standardised
+    # observations, step after step (the fed-back outputs included)
+    env = gymnasium.make("pgpe/ShipSteering-v0", **ship)
+    obs, _ = env.reset(seed=0)
+    r.controller.reset()
+    plain.reset()
+    for _ in range(40):
+        a = r.controller.act(obs)
+        np.testing.assert_allclose(plain.act(obs), a, rtol=1e-9, atol=1e-12)
+        obs, *_ = env.step(a)
+    # the binary plays the file as the module plays the trained controller
+    out = json.loads(pgpe_cli("eval", path, "--episodes", 5, "--seed", 9, "--json", "--quiet"))
+    assert r.controller.evaluate(episodes=5, seed=9) == pytest.approx(out["mean"], rel=1e-9)
+    assert plain.evaluate(episodes=5, seed=9) == pytest.approx(out["mean"], rel=1e-9)
+
+
+def test_obs_norm_cannot_be_saved_with_a_bias_free_linear_controller(tmp_path):
+    # the paper's cart-pole controller has no bias to take the observations' mean
+    r = pgpe.gym.train("pgpe/CartPole-v0", episodes=4, seed=1, obs_norm=True, progress=False)
+    assert r.controller.policy["bias"] is False
+    with pytest.raises(ValueError, match="`obs_norm`.*`policy.bias`"):
+        r.save(tmp_path / "c.json")
+    assert not (tmp_path / "c.json").exists()
+
+
 def test_train_errors_name_the_argument():
     with pytest.raises(ValueError, match="`episodes`"):
         pgpe.gym.train("CartPole-v1", episodes=0)

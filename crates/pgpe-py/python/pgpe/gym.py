@@ -16,7 +16,9 @@ ask → play each candidate for one episode → tell, until the episode budget i
   controller's output goes to the task as it is (the task clips it), as in Rust, so a
   saved file means the same to ``pgpe eval``.
 * ``obs_norm=True``: observations are standardised by running mean and standard
-  deviation over every training step, frozen in the returned controller.
+  deviation over every training step, frozen in the returned controller; a saved file
+  carries them folded into the first layer (a Jordan network, or a linear controller
+  with bias), so ``load`` and ``pgpe eval`` play the same controller on raw observations.
 * ``workers > 1`` plays a generation's candidates in that many (spawned) processes; the
   environment must then be an id or a picklable factory.
 * Files: ``result.save(path)`` writes the JSON of ``pgpe train --save`` (env,
@@ -169,14 +171,14 @@ def _env_record(env_id, env_kwargs, task):
 
 
 def _fold_obs_norm(policy, params, obs_dim, act_dim, norm):
-    """A linear controller with standardised inputs as a plain one: W' = W/s, b' = b −
-    W'·m. Other controllers cannot carry the normalisation in the file format."""
-    if policy.get("kind") != "linear" or not policy.get("bias", False):
-        raise ValueError("invalid value for `obs_norm`: only a linear controller with bias can be saved with it")
-    mean, std = norm
-    w = np.asarray(params[: act_dim * obs_dim]).reshape(act_dim, obs_dim) / std
-    b = np.asarray(params[act_dim * obs_dim :]) - w @ mean
-    return np.concatenate([w.ravel(), b])
+    """The parameters of a controller on raw observations equal to `policy` with `params`
+    on standardised ones (mean m, std s): the first affine layer (the linear map, or a
+    Jordan network's hidden layer) gets W' = W/s on its observation columns and b' = b −
+    W'·m, the rest keeps its values. A linear controller without bias has no offset to
+    take the mean: ``ValueError`` naming ``obs_norm``."""
+    mean, std = (np.ascontiguousarray(x, dtype=np.float64) for x in norm)
+    c = _pgpe.Controller(json.dumps(policy), obs_dim, act_dim, np.ascontiguousarray(params, dtype=np.float64))
+    return c.fold_obs_norm(mean, std)
 
 
 def load(path, env_id=None):
@@ -226,7 +228,9 @@ class TrainResult:
         return np.array([h[key] for h in self.history], dtype=np.float64)
 
     def save(self, path):
-        """Writes the controller as ``pgpe train --save`` does (pretty JSON)."""
+        """Writes the controller as ``pgpe train --save`` does (pretty JSON); with
+        ``obs_norm`` the normalisation folded into its first layer (``ValueError`` naming
+        ``obs_norm`` for a linear controller without bias)."""
         if self._env_record is None:
             raise ValueError("invalid value for `env_id`: a controller trained on a factory cannot be saved (no id)")
         c = self.controller

@@ -12,6 +12,10 @@
 //! | [`PolicySpec::Jordan`] `hidden = H` | H·(O+A) + H + A·H + A (`feedback = false`: H·O + H + A·H + A) | FlexCube, biped, grasping |
 //!
 //! O = observation dimension, A = action dimension.
+//!
+//! A Jordan network's hidden layer and a linear controller with bias are affine in the
+//! observation, so such a controller trained on standardised observations has an equal
+//! one on raw observations: [`PolicySpec::fold_standardization`].
 
 mod jordan;
 mod linear;
@@ -231,6 +235,83 @@ impl PolicySpec {
         }
     }
 
+    /// The parameters with which this controller, given raw observations x, computes what
+    /// it computes with `params` given the standardised observations (x − m)/s, `m` =
+    /// `mean` and `s` = `std` (one value per observation): in the first affine layer (the
+    /// linear map, or a Jordan network's hidden layer) the observation columns are divided
+    /// by s and the offset goes into that layer's bias, W' = W/s, b' = b − W'·m. A Jordan
+    /// network's fed-back columns and its output layer keep their values. The outputs
+    /// agree up to rounding.
+    ///
+    /// Errors name the field: `policy.bias` for a linear controller without bias (it has
+    /// no offset to take the mean), `params` for a length other than the parameter count,
+    /// `mean` and `std` for a length other than `obs_dim` or a non-finite value, `std`
+    /// also for a value that is not positive.
+    pub fn fold_standardization(
+        &self,
+        obs_dim: usize,
+        act_dim: usize,
+        params: &[f64],
+        mean: &[f64],
+        std: &[f64],
+    ) -> crate::Result<Vec<f64>> {
+        // the first layer: its rows, the length of a row (observations first) and where
+        // its biases start in θ
+        let (rows, row_len, biases) = match *self {
+            PolicySpec::Linear { bias: false, .. } => {
+                return Err(crate::Error::invalid(
+                    "policy.bias",
+                    "a linear controller without bias has no offset to take the mean",
+                ));
+            }
+            PolicySpec::Linear { bias: true, .. } => (act_dim, obs_dim, act_dim * obs_dim),
+            PolicySpec::Jordan {
+                hidden, feedback, ..
+            } => {
+                let row_len = obs_dim + if feedback { act_dim } else { 0 };
+                (hidden, row_len, hidden * row_len)
+            }
+        };
+        let needed = self.num_params(obs_dim, act_dim);
+        if params.len() != needed {
+            return Err(crate::Error::invalid(
+                "params",
+                format!(
+                    "has {} values but the controller needs {needed}",
+                    params.len()
+                ),
+            ));
+        }
+        for (field, values) in [("mean", mean), ("std", std)] {
+            if values.len() != obs_dim {
+                return Err(crate::Error::invalid(
+                    field,
+                    format!(
+                        "has {} values, the controller takes {obs_dim} observations",
+                        values.len()
+                    ),
+                ));
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(crate::Error::invalid(field, "has a non-finite value"));
+            }
+        }
+        if std.iter().any(|&s| s <= 0.0) {
+            return Err(crate::Error::invalid("std", "every value must be positive"));
+        }
+        let mut folded = params.to_vec();
+        for k in 0..rows {
+            let row = &mut folded[k * row_len..k * row_len + obs_dim];
+            let mut offset = 0.0;
+            for ((w, m), s) in row.iter_mut().zip(mean).zip(std) {
+                *w /= s;
+                offset += *w * m;
+            }
+            folded[biases + k] -= offset;
+        }
+        Ok(folded)
+    }
+
     /// Checks the spec; errors name the field (`policy.hidden`).
     pub fn validate(&self) -> crate::Result<()> {
         match *self {
@@ -312,6 +393,88 @@ mod tests {
         ] {
             assert_eq!(spec.build(o, a).num_params(), spec.num_params(o, a));
         }
+    }
+
+    #[test]
+    fn folded_standardisation_acts_on_raw_observations_as_before() {
+        let (o, a) = (3, 2);
+        let mut rng = crate::rng::rng_from_seed(5);
+        let mut draw = |n: usize| {
+            let mut v = vec![0.0; n];
+            fill_standard_normal(&mut rng, &mut v);
+            v
+        };
+        let mean = draw(o);
+        let std: Vec<f64> = draw(o).iter().map(|x| 0.1 + x.abs()).collect();
+        let observations: Vec<Vec<f64>> = (0..6).map(|_| draw(o)).collect();
+        let jordan = |feedback| PolicySpec::Jordan {
+            hidden: 4,
+            output: Activation::Tanh,
+            feedback,
+        };
+        let linear = PolicySpec::Linear {
+            bias: true,
+            output: Activation::Linear,
+        };
+        for spec in [linear, jordan(true), jordan(false)] {
+            let params = draw(spec.num_params(o, a));
+            let folded = spec
+                .fold_standardization(o, a, &params, &mean, &std)
+                .unwrap();
+            let (mut normed, mut plain) = (spec.build(o, a), spec.build(o, a));
+            let (mut y, mut z) = (vec![0.0; a], vec![0.0; a]);
+            // several steps: a Jordan network's context carries the outputs on
+            for x in &observations {
+                let standardised: Vec<f64> = (0..o).map(|i| (x[i] - mean[i]) / std[i]).collect();
+                normed.act(&params, &standardised, &mut y);
+                plain.act(&folded, x, &mut z);
+                for (y, z) in y.iter().zip(&z) {
+                    assert!(
+                        (y - z).abs() <= 1e-12 * (1.0 + y.abs()),
+                        "{spec:?}: {y} {z}"
+                    );
+                }
+            }
+            // only the first layer's observation columns and biases change
+            if let PolicySpec::Jordan {
+                hidden, feedback, ..
+            } = spec
+            {
+                let n_in = o + if feedback { a } else { 0 };
+                for k in 0..hidden {
+                    let ctx = k * n_in + o..(k + 1) * n_in;
+                    assert_eq!(folded[ctx.clone()], params[ctx]);
+                }
+                let out = hidden * n_in + hidden..params.len();
+                assert_eq!(folded[out.clone()], params[out]);
+            }
+        }
+        let field = |r: crate::Result<Vec<f64>>| match r.unwrap_err() {
+            crate::Error::InvalidConfig { field, .. } => field,
+            other => panic!("{other}"),
+        };
+        let j = jordan(true);
+        let p = vec![0.0; j.num_params(o, a)];
+        assert_eq!(
+            field(PolicySpec::default().fold_standardization(o, a, &[0.0; 6], &mean, &std)),
+            "policy.bias"
+        );
+        assert_eq!(
+            field(j.fold_standardization(o, a, &p[1..], &mean, &std)),
+            "params"
+        );
+        assert_eq!(
+            field(j.fold_standardization(o, a, &p, &mean[1..], &std)),
+            "mean"
+        );
+        assert_eq!(
+            field(j.fold_standardization(o, a, &p, &mean, &[1.0, 0.0, 1.0])),
+            "std"
+        );
+        assert_eq!(
+            field(j.fold_standardization(o, a, &p, &[f64::NAN; 3], &std)),
+            "mean"
+        );
     }
 
     #[test]
