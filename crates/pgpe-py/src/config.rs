@@ -12,7 +12,7 @@ use pyo3::prelude::*;
 use serde_json::{Map, Value};
 
 /// serde_json's message without its ` at line 1 column 17` tail (the object is ours).
-fn message(e: &serde_json::Error) -> String {
+pub(crate) fn message(e: &serde_json::Error) -> String {
     let s = e.to_string();
     match s.rfind(" at line ") {
         Some(i) => s[..i].to_string(),
@@ -23,6 +23,16 @@ fn message(e: &serde_json::Error) -> String {
 /// Reads `T` from a JSON object of settings `fields` plus `extra` entries (the `kind`
 /// tag); a refused value raises `ValueError` naming its keyword.
 pub(crate) fn read_named<T: serde::de::DeserializeOwned>(
+    fields_json: &str,
+    extra: &[(&str, Value)],
+) -> PyResult<T> {
+    read_named_in("", fields_json, extra)
+}
+
+/// [`read_named`] for the settings of a table inside another: the `ValueError` names the
+/// keyword with `prefix` before it (`curriculum.` gives `curriculum.phases`).
+pub(crate) fn read_named_in<T: serde::de::DeserializeOwned>(
+    prefix: &str,
     fields_json: &str,
     extra: &[(&str, Value)],
 ) -> PyResult<T> {
@@ -41,7 +51,7 @@ pub(crate) fn read_named<T: serde::de::DeserializeOwned>(
         Err(e) => e,
     };
     let named = |k: &str, e: &serde_json::Error| {
-        PyValueError::new_err(format!("invalid value for `{k}`: {}", message(e)))
+        PyValueError::new_err(format!("invalid value for `{prefix}{k}`: {}", message(e)))
     };
     // The keyword whose removal lets the rest through (or only misses it) is the culprit.
     for k in fields.keys() {
@@ -65,7 +75,10 @@ pub(crate) fn read_named<T: serde::de::DeserializeOwned>(
             return Err(named(k, &e));
         }
     }
-    Err(PyValueError::new_err(message(&all)))
+    Err(PyValueError::new_err(match prefix.strip_suffix('.') {
+        Some(table) => format!("invalid value for `{table}`: {}", message(&all)),
+        None => message(&all),
+    }))
 }
 
 /// The strategy of kind `kind` from the keywords in `fields_json`, checked by the

@@ -1,24 +1,34 @@
 //! # Experiments from Python
 //!
 //! `run_experiment_text` reads an experiment (the TOML of `pgpe run`, or the same
-//! table as JSON from a Python dict) into [`ExperimentConfig<EnvConfig>`], plays it with
-//! the GIL released, in memory or into an output folder as `pgpe run --out` does, and
-//! hands back its curves and runs as JSON for the Python side to turn into arrays.
+//! table as JSON from a Python dict) into [`ExperimentConfig<EnvConfig>`], with its
+//! optional `[curriculum]` table taken out into a [`CurriculumConfig`] as `pgpe run`
+//! does, and plays it with the GIL released, in memory or into an output folder as
+//! `pgpe run --out` does: a plain experiment through [`run_experiment`] or
+//! [`run_in_folder`], a curriculum through [`run_curriculum`]. It hands back the curves
+//! and runs (per phase for a curriculum) as JSON for the Python side to turn into arrays.
 
 use std::path::PathBuf;
 
 use pgpe::experiment::{ExperimentConfig, ExperimentResult, run_experiment};
 use pgpe::output::{Start, run_in_folder};
 use pgpe_envs::EnvConfig;
+use pgpe_envs::curriculum::{CurriculumConfig, CurriculumResult, run_curriculum};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use serde_json::{Value, json};
+use serde::Deserialize;
+use serde_json::{Map, Value, json};
 
 use crate::{detached, to_py};
 
-/// The curves and runs of `result` as one JSON object.
-fn result_json(result: &ExperimentResult) -> PyResult<String> {
-    let ser = |e: serde_json::Error| PyValueError::new_err(e.to_string());
+type Experiment = ExperimentConfig<EnvConfig>;
+
+fn ser(e: serde_json::Error) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The labels, curves and runs of `result` as one JSON object.
+fn result_value(result: &ExperimentResult) -> PyResult<Value> {
     let curves: Vec<Value> = result
         .curves
         .iter()
@@ -31,14 +41,88 @@ fn result_json(result: &ExperimentResult) -> PyResult<String> {
         .map(serde_json::to_value)
         .collect::<Result<_, _>>()
         .map_err(ser)?;
-    serde_json::to_string(&json!({ "labels": result.labels, "curves": curves, "runs": runs }))
-        .map_err(ser)
+    Ok(json!({ "labels": result.labels, "curves": curves, "runs": runs }))
+}
+
+/// A curriculum as one JSON object: the labels, the curves of all phases end to end
+/// ([`CurriculumResult::combined_curves`], what `curves.csv` holds) and each phase's
+/// labels, curves, runs and success and held rates (per arm, in run order).
+fn curriculum_value(result: &CurriculumResult) -> PyResult<Value> {
+    let curves: Vec<Value> = result
+        .combined_curves()
+        .iter()
+        .map(serde_json::to_value)
+        .collect::<Result<_, _>>()
+        .map_err(ser)?;
+    let phases: Vec<Value> = result
+        .phases
+        .iter()
+        .map(|p| {
+            let mut v = result_value(&p.result)?;
+            v["phase"] = json!(p.phase);
+            v["name"] = json!(p.config.name);
+            v["success"] = json!(p.success);
+            v["held"] = json!(p.held);
+            Ok(v)
+        })
+        .collect::<PyResult<_>>()?;
+    Ok(json!({ "labels": result.labels, "curves": curves, "phases": phases }))
+}
+
+/// A TOML error as one line, with the line of `text` it points at; inside `table`
+/// (`curriculum`) naming that table.
+fn toml_error(mut e: toml::de::Error, text: &str, table: Option<&str>) -> PyErr {
+    e.set_input(Some(text));
+    let msg = e.to_string().trim().replace('\n', " ");
+    PyValueError::new_err(match table {
+        Some(t) => format!("invalid value for `{t}`: {msg}"),
+        None => msg,
+    })
+}
+
+/// The experiment in the TOML `text` and its `[curriculum]` table, if any.
+fn read_toml(text: &str) -> PyResult<(Experiment, Option<CurriculumConfig>)> {
+    use toml::de::{DeTable, Deserializer, ValueDeserializer};
+    let mut root = DeTable::parse(text).map_err(|e| toml_error(e, text, None))?;
+    let curriculum = root
+        .get_mut()
+        .remove("curriculum")
+        .map(|value| CurriculumConfig::deserialize(ValueDeserializer::from(value)))
+        .transpose()
+        .map_err(|e| toml_error(e, text, Some("curriculum")))?;
+    let cfg =
+        Experiment::deserialize(Deserializer::from(root)).map_err(|e| toml_error(e, text, None))?;
+    Ok((cfg, curriculum))
+}
+
+/// The experiment in the JSON object `text` and its `curriculum` object, if any; errors
+/// name the field (`curriculum.phases`).
+fn read_json(text: &str) -> PyResult<(Experiment, Option<CurriculumConfig>)> {
+    let mut table: Map<String, Value> = serde_json::from_str(text)
+        .map_err(|e| PyValueError::new_err(format!("settings: {}", crate::config::message(&e))))?;
+    let curriculum = match table.remove("curriculum") {
+        None => None,
+        Some(Value::Object(c)) => Some(crate::config::read_named_in(
+            "curriculum.",
+            &Value::Object(c).to_string(),
+            &[],
+        )?),
+        Some(_) => {
+            return Err(PyValueError::new_err(
+                "invalid value for `curriculum`: must be a table (a dict)",
+            ));
+        }
+    };
+    let cfg = crate::config::read_named(&Value::Object(table).to_string(), &[])?;
+    Ok((cfg, curriculum))
 }
 
 /// Plays the experiment in `text` (`format` "toml" or "json"), with `runs` runs per arm
-/// if given, into the folder `out` if given; returns the curves and runs as JSON.
-/// Errors name the field (TOML errors also the line); a `[curriculum]` table is refused
-/// (run it with `pgpe run`).
+/// if given, into the folder `out` if given (the files of `pgpe run --out`); returns the
+/// curves and runs as JSON. A `[curriculum]` table makes it the curriculum
+/// `pgpe run` plays (the same files in `out`); its JSON has the curves of all phases end
+/// to end and each phase's curves, runs and success rates. Errors name the field (TOML
+/// errors also the line).
 #[pyfunction]
 #[pyo3(signature = (text, format, out = None, runs = None))]
 pub(crate) fn run_experiment_text(
@@ -48,10 +132,9 @@ pub(crate) fn run_experiment_text(
     out: Option<PathBuf>,
     runs: Option<usize>,
 ) -> PyResult<String> {
-    let mut cfg: ExperimentConfig<EnvConfig> = match format {
-        "toml" => toml::from_str(text)
-            .map_err(|e| PyValueError::new_err(e.to_string().trim().replace('\n', " ")))?,
-        "json" => crate::config::read_named(text, &[])?,
+    let (mut cfg, curriculum) = match format {
+        "toml" => read_toml(text)?,
+        "json" => read_json(text)?,
         other => {
             return Err(PyValueError::new_err(format!(
                 "invalid value for `format`: {other:?} (toml or json)"
@@ -62,11 +145,23 @@ pub(crate) fn run_experiment_text(
         cfg.runs = r;
     }
     cfg.validate().map_err(to_py)?;
-    let result = detached(py, move || match &out {
-        Some(dir) => run_in_folder(dir, &cfg, Start::Fresh, &())
-            .map(|f| f.result)
-            .map_err(to_py),
-        None => run_experiment(&cfg, &()).map_err(|f| to_py(f.error)),
-    })?;
-    result_json(&result)
+    let value = match curriculum {
+        Some(c) => {
+            let result = detached(py, || {
+                run_curriculum(&cfg, &c, out.as_deref(), Start::Fresh, &())
+                    .map_err(|f| to_py(f.error))
+            })?;
+            curriculum_value(&result)?
+        }
+        None => {
+            let result = detached(py, || match &out {
+                Some(dir) => run_in_folder(dir, &cfg, Start::Fresh, &())
+                    .map(|f| f.result)
+                    .map_err(to_py),
+                None => run_experiment(&cfg, &()).map_err(|f| to_py(f.error)),
+            })?;
+            result_value(&result)?
+        }
+    };
+    serde_json::to_string(&value).map_err(ser)
 }

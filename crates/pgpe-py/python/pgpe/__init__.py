@@ -9,7 +9,7 @@
 * ``pgpe.envs``: the paper's tasks as Gymnasium environments (``pgpe/ShipSteering-v0``,
   …), registered when Gymnasium is installed.
 * ``pgpe.run_experiment(path_or_dict, out=None, runs=None)``: an experiment file of
-  ``pgpe run``, its curves as NumPy arrays.
+  ``pgpe run`` (a ``[curriculum]`` one too), its curves as NumPy arrays.
 """
 
 import json
@@ -31,6 +31,8 @@ __all__ = [
     "strategy_defaults",
     "run_experiment",
     "ExperimentResult",
+    "CurriculumResult",
+    "PhaseResult",
     "derive_episode_seed",
     "derive_run_seed",
     "init_params",
@@ -197,14 +199,7 @@ class ExperimentResult:
 
     def __init__(self, data):
         self.labels = list(data["labels"])
-        self.curves = {}
-        for c in data["curves"]:
-            self.curves[c["label"]] = {
-                "episodes": np.asarray(c["episodes"], dtype=np.int64),
-                "mean": np.asarray(_floats(c["mean"]), dtype=np.float64),
-                "std": np.asarray(_floats(c["std"]), dtype=np.float64),
-                "runs": c["runs"],
-            }
+        self.curves = {c["label"]: _curve(c) for c in data["curves"]}
         self.runs = []
         for r in data["runs"]:
             h = r["history"]
@@ -230,16 +225,71 @@ class ExperimentResult:
         return f"ExperimentResult(labels={self.labels}, runs={len(self.runs)})"
 
 
+def _curve(c):
+    """One curve of the JSON as arrays."""
+    return {
+        "episodes": np.asarray(c["episodes"], dtype=np.int64),
+        "mean": np.asarray(_floats(c["mean"]), dtype=np.float64),
+        "std": np.asarray(_floats(c["std"]), dtype=np.float64),
+        "runs": c["runs"],
+    }
+
+
 def _floats(xs):
     """JSON floats with the library's spellings of non-finite values read back."""
     special = {"NaN": np.nan, "inf": np.inf, "-inf": -np.inf, None: np.nan}
     return [special[x] if (x is None or isinstance(x, str)) else x for x in xs]
 
 
+class PhaseResult(ExperimentResult):
+    """One phase of a ``CurriculumResult``: an ``ExperimentResult`` of that phase alone
+    (``labels``, ``curves``, ``runs``, ``values(label)``: what ``OUT/phaseP/`` holds) with
+    ``phase`` (``env.phase``), ``name`` (``"NAME phase P"``) and, per arm label,
+    ``success[label]`` and ``held[label]``: each run's rate in [0, 1] over the test
+    episodes of the phase, a ``(runs,)`` array in run order."""
+
+    def __init__(self, data):
+        super().__init__(data)
+        self.phase = data["phase"]
+        self.name = data["name"]
+        self.success = {label: np.asarray(r, dtype=np.float64) for label, r in zip(self.labels, data["success"])}
+        self.held = {label: np.asarray(r, dtype=np.float64) for label, r in zip(self.labels, data["held"])}
+
+    def __repr__(self):
+        return f"PhaseResult(phase={self.phase}, labels={self.labels}, runs={len(self.runs)})"
+
+
+class CurriculumResult:
+    """What ``run_experiment`` returns for a file with a ``[curriculum]`` table:
+    ``labels``; ``curves[label]`` through all phases end to end (the ``curves.csv`` of
+    the output folder: phase k's grid points shifted by k budgets, so ``episodes``,
+    ``mean`` and ``std`` hold phases × grid points values, and ``runs``); ``phases``,
+    one ``PhaseResult`` per phase in training order; ``success_rates(label)`` and
+    ``held_rates(label)``, ``(phases, runs)`` arrays."""
+
+    def __init__(self, data):
+        self.labels = list(data["labels"])
+        self.curves = {c["label"]: _curve(c) for c in data["curves"]}
+        self.phases = [PhaseResult(p) for p in data["phases"]]
+
+    def success_rates(self, label):
+        """Each run's success rate at the end of each phase, a ``(phases, runs)`` array."""
+        return np.array([p.success[label] for p in self.phases])
+
+    def held_rates(self, label):
+        """Each run's held-at-the-end rate at the end of each phase, ``(phases, runs)``."""
+        return np.array([p.held[label] for p in self.phases])
+
+    def __repr__(self):
+        return f"CurriculumResult(labels={self.labels}, phases={[p.phase for p in self.phases]})"
+
+
 def run_experiment(path_or_dict, out=None, runs=None):
     """Runs an experiment of ``pgpe run`` (a TOML file path, or the same table as a
     dict) on all cores, into the folder `out` if given (the files of ``pgpe run
-    --out``), with `runs` runs per arm if given; returns an ``ExperimentResult``."""
+    --out``), with `runs` runs per arm if given; returns an ``ExperimentResult``, or for
+    a ``[curriculum]`` table (a ``"curriculum"`` key of a dict) the grasping curriculum
+    as ``pgpe run`` plays it, a ``CurriculumResult``."""
     if isinstance(path_or_dict, dict):
         text, fmt = settings_json(path_or_dict), "json"
     else:
@@ -248,7 +298,8 @@ def run_experiment(path_or_dict, out=None, runs=None):
     if runs is not None and (not isinstance(runs, (int, np.integer)) or runs < 1):
         raise ValueError("invalid value for `runs`: must be a positive integer")
     out = None if out is None else os.fspath(out)
-    return ExperimentResult(json.loads(_pgpe.run_experiment_text(text, fmt, out, runs)))
+    data = json.loads(_pgpe.run_experiment_text(text, fmt, out, runs))
+    return CurriculumResult(data) if "phases" in data else ExperimentResult(data)
 
 
 try:  # the paper's tasks under the `pgpe/` namespace, when Gymnasium is installed
