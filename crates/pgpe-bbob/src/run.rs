@@ -373,7 +373,10 @@ mod tests {
         let names: Vec<&str> = files.iter().map(|(n, _)| n.as_str()).collect();
         assert_eq!(
             names,
-            ["exdata/snes/f01_d02/data_f1/a.dat", "jobs/snes/f01_d02.json"]
+            [
+                "exdata/snes/f01_d02/data_f1/a.dat",
+                "jobs/snes/f01_d02.json"
+            ]
         );
         assert_eq!(files[0].1, b"1 2\n");
         assert!(names.iter().all(|n| is_job_file(&cfg, &job, n)));

@@ -187,7 +187,9 @@ mod tests {
         assert!(line.starts_with("error: "), "{line}");
         assert!(line.contains("--nats"), "{line}");
         assert!(!line.contains("Usage"), "{line}");
-        let e = Cli::try_parse_from(["pgpe", "run", "--bogus"]).err().unwrap();
+        let e = Cli::try_parse_from(["pgpe", "run", "--bogus"])
+            .err()
+            .unwrap();
         let line = usage_line(&e.render().to_string());
         assert!(line.contains("--bogus") && !line.contains('\n'), "{line}");
         assert_eq!(usage_line(""), "error: bad arguments");

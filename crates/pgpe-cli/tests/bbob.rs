@@ -56,9 +56,15 @@ fn bad_flags_name_the_flag() {
         (vec!["--suite", "bbob-noisy"], "--suite"),
         (vec!["--arms", "/nonexistent/arms.toml"], "--arms"),
         (vec!["--nats", "http://127.0.0.1:4222"], "--nats"),
-        (vec!["--nats", "nats://127.0.0.1:4222", "--threads", "2"], "--threads"),
+        (
+            vec!["--nats", "nats://127.0.0.1:4222", "--threads", "2"],
+            "--threads",
+        ),
         (vec!["--ack-wait", "1s"], "--nats"),
-        (vec!["--nats", "nats://127.0.0.1:4222", "--ack-wait", "1"], "--ack-wait"),
+        (
+            vec!["--nats", "nats://127.0.0.1:4222", "--ack-wait", "1"],
+            "--ack-wait",
+        ),
     ] {
         let mut all = vec!["bbob", "--out", out];
         all.extend(args);
@@ -241,5 +247,8 @@ fn jobs_on_workers_write_the_local_bytes_with_a_worker_killed_on_the_way() {
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     left.sort();
-    assert_eq!(left, ["dist", "doomed.log", "local", "nats-store", "survivor.log"]);
+    assert_eq!(
+        left,
+        ["dist", "doomed.log", "local", "nats-store", "survivor.log"]
+    );
 }

@@ -11,14 +11,13 @@
 //! `PGPE_REQUIRE_NATS` is set (CI installs the server and sets it).
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
 
 use common::nats::*;
 use common::*;
-
 
 /// A few seconds of work in every search space: a matrix PGPE, a streamed f32 PGPE
 /// (tasks carry a range of a stored population), REINFORCE (action noise and scores).

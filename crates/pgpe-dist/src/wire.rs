@@ -402,11 +402,18 @@ mod tests {
         ];
         let object = encode_files(&files);
         assert_eq!(decode_files(&object).unwrap(), files);
-        assert_eq!(decode_files(&encode_files(&Vec::new())).unwrap(), Files::new());
+        assert_eq!(
+            decode_files(&encode_files(&Vec::new())).unwrap(),
+            Files::new()
+        );
         assert!(decode_files(&object[..object.len() - 1]).is_err());
         let mut longer = object.clone();
         longer.push(0);
-        assert!(decode_files(&longer).unwrap_err().contains("after the last file"));
+        assert!(
+            decode_files(&longer)
+                .unwrap_err()
+                .contains("after the last file")
+        );
         assert!(decode_files(&object[..3]).is_err());
     }
 

@@ -231,7 +231,7 @@ fn ack_wait(consumer: &PullConsumer) -> Duration {
 
 /// What one pull gave.
 enum Pulled {
-    Task(jetstream::Message),
+    Task(Box<jetstream::Message>),
     /// The pull expired with the queue empty.
     Nothing,
     /// The consumer or the server went away: look it up again.
@@ -252,7 +252,7 @@ async fn pull_one(consumer: &PullConsumer) -> Pulled {
     // the server answers an expired pull itself; a server that went away does not, and
     // the slot asks again
     match tokio::time::timeout(Duration::from_secs(7), batch.next()).await {
-        Ok(Some(Ok(m))) => Pulled::Task(m),
+        Ok(Some(Ok(m))) => Pulled::Task(Box::new(m)),
         Ok(None) => Pulled::Nothing,
         Ok(Some(Err(_))) | Err(_) => Pulled::Lost,
     }

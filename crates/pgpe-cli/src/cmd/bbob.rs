@@ -25,7 +25,7 @@ use pgpe_bbob::run::{BbobConfig, JobSpec, finish, is_job_file};
 use pgpe_bbob::suite::{DEFAULT_INSTANCES, Selection};
 use pgpe_dist::{Coordinator, JobRunner, NatsOptions, Tuning};
 
-use super::worker::{NatsFlags, job_name, parse_duration};
+use super::nats::{NatsFlags, job_name, parse_duration};
 use crate::cmd::progress_bar;
 
 /// Arguments of `pgpe bbob`.
@@ -151,8 +151,7 @@ fn prepare_out(args: &BbobArgs) -> Result<PathBuf> {
     if args.out.join("exdata").exists() {
         bail!("--out: {} holds a bbob run already", args.out.display());
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("--out: {}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("--out: {}", args.out.display()))?;
     args.out.canonicalize().context("--out")
 }
 
@@ -301,8 +300,8 @@ mod imp {
 
     /// `--run-job FILE`: the one job of FILE into `out`.
     pub fn run_job_file(file: &Path, out: &Path) -> Result<()> {
-        let text =
-            std::fs::read_to_string(file).with_context(|| format!("--run-job: {}", file.display()))?;
+        let text = std::fs::read_to_string(file)
+            .with_context(|| format!("--run-job: {}", file.display()))?;
         let spec: JobSpec = serde_json::from_str(&text)
             .with_context(|| format!("--run-job: {}", file.display()))?;
         let job = spec.job()?;

@@ -5,6 +5,7 @@ pub mod bench;
 pub mod compare;
 pub mod eval;
 pub mod list;
+pub mod nats;
 pub mod plot;
 pub mod render;
 pub mod run;

@@ -15,7 +15,7 @@ use pgpe::output::{Start, run_in_folder_with};
 use pgpe_envs::curriculum::{CurriculumConfig, run_curriculum, total_episodes};
 
 use super::Bar;
-use super::worker::{CoordinatorFlags, job_name};
+use super::nats::{CoordinatorFlags, job_name};
 use crate::config::{Experiment, load_experiment};
 
 /// Arguments of `pgpe run`.

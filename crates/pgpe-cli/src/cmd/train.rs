@@ -62,7 +62,7 @@ pub struct TrainArgs {
     /// Play the episodes on `pgpe worker`s through this NATS server (the result is the
     /// same bytes).
     #[command(flatten)]
-    dist: super::worker::CoordinatorFlags,
+    dist: super::nats::CoordinatorFlags,
 }
 
 /// Trains and prints the result.
@@ -76,9 +76,7 @@ pub fn run(args: TrainArgs) -> Result<()> {
     };
     super::check_threads(args.threads)?;
     let cfg = experiment_from_flags(&flags)?;
-    let coordinator = args
-        .dist
-        .connect(&super::worker::job_name("train", &cfg)?)?;
+    let coordinator = args.dist.connect(&super::nats::job_name("train", &cfg)?)?;
     let mut evaluator: Box<dyn Evaluator> = match &coordinator {
         Some(c) => Box::new(c.evaluator(&cfg.env, &cfg.policy)?),
         None => Box::new(RayonEvaluator::new(
