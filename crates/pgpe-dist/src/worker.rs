@@ -401,7 +401,11 @@ async fn play_job<E>(
     let (task, _): (JobTask, Vec<f64>) = wire::decode(&message.payload)?;
     let spec = task.spec.clone();
     let playing = tokio::task::spawn_blocking(move || (runner.run)(&spec));
-    let outcome = match in_progress(playing, message, ack_wait).await? {
+    // a job that panicked is answered too: the coordinator stops with the reason
+    let played = in_progress(playing, message, ack_wait)
+        .await
+        .and_then(|r| r);
+    let outcome = match played {
         Ok(files) => {
             let key = wire::files_key(&task.id);
             let object = wire::encode_files(&files);

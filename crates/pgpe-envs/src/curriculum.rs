@@ -8,6 +8,8 @@
 //! [curriculum]
 //! phases = [1, 2, 3, 4]     # env.phase of each stage, in order (default [1, 2, 3, 4])
 //! test_episodes = 100       # fresh episodes per success rate (default 100)
+//! restart_sigma = 0.2       # optional: each phase after the first starts a fresh
+//!                           # strategy with σ_init = 0.2 at the last phase's centre
 //! ```
 //!
 //! A curriculum is a configuration and a report on top of the library's staged runner
@@ -65,7 +67,7 @@ pub const SUCCESS_MD: &str = "success.md";
 pub const SUCCESS_JSON: &str = "success.json";
 
 /// The `[curriculum]` table of an experiment file.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct CurriculumConfig {
     /// `env.phase` of each stage, in training order (default: `[1, 2, 3, 4]`, the
@@ -73,6 +75,13 @@ pub struct CurriculumConfig {
     pub phases: Vec<u8>,
     /// Fresh episodes per success rate (default: 100).
     pub test_episodes: u64,
+    /// If set, each phase after the first starts each run with a fresh strategy of its
+    /// arm's settings and σ_init = this, centred on the last phase's final centre, as the
+    /// authors' grasping scripts resumed from saved weights with σ_init = 0.2
+    /// ([`Stage::restart_sigma`]); absent (default), a phase continues the last phase's
+    /// whole strategy state.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub restart_sigma: Option<f64>,
 }
 
 impl Default for CurriculumConfig {
@@ -80,6 +89,7 @@ impl Default for CurriculumConfig {
         CurriculumConfig {
             phases: vec![1, 2, 3, 4],
             test_episodes: 100,
+            restart_sigma: None,
         }
     }
 }
@@ -112,6 +122,9 @@ impl CurriculumConfig {
                 "curriculum.test_episodes",
                 "must be at least 1",
             ));
+        }
+        if let Some(sigma) = self.restart_sigma {
+            pgpe::error::check_positive("curriculum.restart_sigma", sigma)?;
         }
         Ok(())
     }
@@ -151,9 +164,16 @@ impl CurriculumConfig {
         self.validate()?;
         self.phase_config(cfg, 1)?;
         cfg.validate()?;
+        if let Some(sigma) = self.restart_sigma {
+            for arm in &cfg.arms {
+                arm.strategy
+                    .with_sigma_init(sigma, "curriculum.restart_sigma")?;
+            }
+        }
         self.phases
             .iter()
-            .map(|&p| {
+            .enumerate()
+            .map(|(k, &p)| {
                 let c = self.phase_config(cfg, p)?;
                 c.validate()?;
                 Ok(Stage {
@@ -161,6 +181,7 @@ impl CurriculumConfig {
                     train: c.train_config(),
                     env: c.env,
                     seeds: EpisodeSeeds::Stage(PHASE_SEED_BASE + u64::from(p)),
+                    restart_sigma: self.restart_sigma.filter(|_| k > 0),
                 })
             })
             .collect()
@@ -796,6 +817,7 @@ mod tests {
         CurriculumConfig {
             phases: vec![1, 2],
             test_episodes: 3,
+            restart_sigma: None,
         }
     }
 
@@ -815,6 +837,7 @@ mod tests {
         let bad = |phases: Vec<u8>, test_episodes| CurriculumConfig {
             phases,
             test_episodes,
+            restart_sigma: None,
         };
         for (c, name) in [
             (bad(vec![], 100), "curriculum.phases"),
@@ -827,6 +850,20 @@ mod tests {
             assert_eq!(field(c.stages(&grasp()).unwrap_err()), name);
         }
         bad(vec![4, 1], 1).validate().unwrap();
+        let restart = |s| CurriculumConfig {
+            restart_sigma: Some(s),
+            ..two_phases()
+        };
+        assert_eq!(
+            field(restart(0.0).validate().unwrap_err()),
+            "curriculum.restart_sigma"
+        );
+        let mut spsa = grasp();
+        spsa.arms[0].strategy = toml::from_str("kind = \"spsa\"").unwrap();
+        assert_eq!(
+            field(restart(0.2).stages(&spsa).unwrap_err()),
+            "curriculum.restart_sigma"
+        );
         let cartpole = tiny("{ kind = \"cartpole\" }");
         assert_eq!(
             field(two_phases().stages(&cartpole).unwrap_err()),
@@ -850,6 +887,13 @@ mod tests {
                     .enumerate()
                     .map(|(k, &p)| {
                         let pc = c.phase_config(cfg, p).unwrap();
+                        if let Some(sigma) = c.restart_sigma.filter(|_| k > 0) {
+                            let fresh = cfg.arms[0].strategy.with_sigma_init(sigma, "s").unwrap();
+                            let env = pc.env.make().unwrap();
+                            let info = pgpe::strategy::TaskInfo::of(env.as_ref());
+                            let center = learner.strategy.center().to_vec();
+                            learner.strategy = fresh.build(&center, &info).unwrap();
+                        }
                         let mut evaluator = SequentialEvaluator::new(&pc.env, &pc.policy).unwrap();
                         learner.stage = k;
                         learner.seeds = EpisodeSeeds::Stage(1000 + u64::from(p));
@@ -904,6 +948,30 @@ mod tests {
         // phase 2 of run 1 starts where phase 1 ended: not from μ_init
         assert_ne!(hand[1][0].final_center, hand[1][1].final_center);
         assert_eq!(one.episodes_played(0, 1, 2), 16);
+    }
+
+    #[test]
+    fn a_restarted_phase_plays_a_fresh_strategy_from_the_last_centre() {
+        let cfg = grasp();
+        let c = CurriculumConfig {
+            restart_sigma: Some(0.2),
+            ..two_phases()
+        };
+        let stages = c.stages(&cfg).unwrap();
+        assert_eq!(
+            stages.iter().map(|s| s.restart_sigma).collect::<Vec<_>>(),
+            [None, Some(0.2)]
+        );
+        let r = run_curriculum(&cfg, &c, None, Start::Fresh, &()).unwrap();
+        let hand = by_hand(&cfg, &c);
+        for (k, phase) in r.phases.iter().enumerate() {
+            for (run, h) in phase.result.runs.iter().enumerate() {
+                assert_eq!(h.history, hand[run][k]);
+            }
+        }
+        let plain = run_curriculum(&cfg, &two_phases(), None, Start::Fresh, &()).unwrap();
+        assert_eq!(plain.phases[0].result, r.phases[0].result);
+        assert_ne!(plain.phases[1].result, r.phases[1].result);
     }
 
     #[test]

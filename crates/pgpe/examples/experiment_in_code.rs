@@ -131,6 +131,7 @@ fn main() -> std::result::Result<(), Box<dyn std::error::Error>> {
             ..cfg.train_config()
         },
         seeds: EpisodeSeeds::Stage(1),
+        restart_sigma: None,
     };
     let stages = run_stages(&cfg, &[near, far], Vec::new(), &()).map_err(|f| f.error)?;
     for (k, stage) in stages.iter().enumerate() {

@@ -146,11 +146,17 @@ pub fn job_runners() -> Vec<JobRunner> {
     imp::job_runners()
 }
 
-/// The output folder, made, as an absolute path; refused if it holds a bbob run.
-fn prepare_out(args: &BbobArgs) -> Result<PathBuf> {
+/// Refuses an output folder that holds a bbob run.
+fn check_out(args: &BbobArgs) -> Result<()> {
     if args.out.join("exdata").exists() {
         bail!("--out: {} holds a bbob run already", args.out.display());
     }
+    Ok(())
+}
+
+/// The output folder, made, as an absolute path; refused if it holds a bbob run.
+fn prepare_out(args: &BbobArgs) -> Result<PathBuf> {
+    check_out(args)?;
     std::fs::create_dir_all(&args.out).with_context(|| format!("--out: {}", args.out.display()))?;
     args.out.canonicalize().context("--out")
 }
@@ -183,6 +189,7 @@ fn distributed(args: &BbobArgs, cfg: &BbobConfig, nats: &NatsOptions) -> Result<
     if let Some(w) = args.ack_wait {
         tuning.ack_wait = w;
     }
+    check_out(args)?;
     let coordinator = Coordinator::connect(nats, &job_name("bbob", cfg)?, tuning)?;
     let out = prepare_out(args)?;
     let started = Instant::now();

@@ -371,7 +371,8 @@ impl From<Vec<RunResult>> for Resume {
 
 /// One stage of a staged experiment ([`run_stages`]): the environment its runs train
 /// on, its budget and how its episodes are seeded. Every run carries one [`Learner`]
-/// through the stages: a stage continues from the state the last one left.
+/// through the stages: a stage continues from the state the last one left, or, with
+/// `restart_sigma`, from a fresh strategy centred where the last one ended.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Stage<E> {
     /// A name for outputs and observers (`"grasp phase 2"`).
@@ -383,6 +384,12 @@ pub struct Stage<E> {
     pub train: TrainConfig,
     /// How the stage's episodes are seeded.
     pub seeds: EpisodeSeeds,
+    /// A stage after the first may start each run's strategy afresh: the arm's settings
+    /// with `sigma_init` = this, centred on the centre the last stage ended at (σ,
+    /// baselines, best return and optimiser state new; the run's generator goes on), as
+    /// the paper's authors resumed their grasping scripts from saved weights with
+    /// σ_init = 0.2. `None` (default): the stage continues the last stage's whole state.
+    pub restart_sigma: Option<f64>,
 }
 
 impl<E: Clone> ExperimentConfig<E> {
@@ -393,6 +400,7 @@ impl<E: Clone> ExperimentConfig<E> {
             env: self.env.clone(),
             train: self.train_config(),
             seeds: EpisodeSeeds::Run,
+            restart_sigma: None,
         }
     }
 }
@@ -625,6 +633,15 @@ fn validate_stages<E: MakeEnv>(cfg: &ExperimentConfig<E>, stages: &[Stage<E>]) -
     let spaces = |e: &dyn Env| (e.observation_space().dim(), e.action_space().dim());
     for (k, stage) in stages.iter().enumerate() {
         let field = |e: Error| e.in_field(&format!("stages[{k}]"));
+        if let Some(sigma) = stage.restart_sigma {
+            let name = format!("stages[{k}].restart_sigma");
+            if k == 0 {
+                return Err(Error::invalid(name, "the first stage starts afresh anyway"));
+            }
+            for arm in &cfg.arms {
+                arm.strategy.with_sigma_init(sigma, &name)?;
+            }
+        }
         stage.env.validate().map_err(field)?;
         stage.train.validate().map_err(field)?;
         let env = stage.env.make().map_err(field)?;
@@ -674,6 +691,15 @@ fn play_stage<E: MakeEnv>(
         Some(l) => l,
         None => learner.insert(cfg.learner(at.arm, at.run)?),
     };
+    // a fresh strategy at the stage's start (not when a checkpoint resumes it midway)
+    if let Some(sigma) = stage.restart_sigma.filter(|_| learner.progress.is_none()) {
+        let config = cfg.arms[at.arm]
+            .strategy
+            .with_sigma_init(sigma, "restart_sigma")?;
+        let env = stage.env.make()?;
+        let info = TaskInfo::of(env.as_ref());
+        learner.strategy = config.build(learner.strategy.center(), &info)?;
+    }
     learner.stage = at.k;
     learner.seeds = stage.seeds;
     let mut evaluator = evaluators.make_evaluator(&stage.env, &cfg.policy, learner.run)?;
@@ -714,7 +740,15 @@ fn checkpoint_mismatch<E: MakeEnv>(
             cfg.seed
         ));
     }
-    if c.strategy.config() != cfg.arms[arm].strategy {
+    // the arm's settings, or those a restarted stage up to the checkpoint's gave it
+    let arm_config = &cfg.arms[arm].strategy;
+    let mut restarted = stages
+        .iter()
+        .take(c.stage + 1)
+        .filter_map(|s| s.restart_sigma)
+        .filter_map(|s| arm_config.with_sigma_init(s, "restart_sigma").ok());
+    let config = c.strategy.config();
+    if config != *arm_config && !restarted.any(|r| r == config) {
         return Some(format!(
             "holds a {} strategy with other settings than arm {arm} ({:?})",
             c.strategy.config().kind(),
@@ -984,6 +1018,7 @@ mod tests {
                 ..cfg.train_config()
             },
             seeds: EpisodeSeeds::Stage(7),
+            restart_sigma: None,
         };
         vec![first, second]
     }
@@ -1036,6 +1071,71 @@ mod tests {
         }
     }
 
+    /// Keeps every checkpoint of arm 0's run 1, one after every generation.
+    #[derive(Default)]
+    struct Keep(Mutex<Vec<Checkpoint>>);
+
+    impl Observer for Keep {
+        fn checkpoint_every(&self) -> Option<CheckpointEvery> {
+            Some(CheckpointEvery::Generations(1))
+        }
+        fn on_checkpoint(&self, c: &Checkpoint) -> Result<()> {
+            if (c.run.arm, c.run.index) == (0, 1) {
+                self.0.lock().unwrap().push(c.clone());
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_restarted_stage_starts_a_fresh_strategy_where_the_last_ended() {
+        let cfg = config();
+        let mut stages = two_stages(&cfg);
+        stages[1].restart_sigma = Some(0.3);
+        let keep = Keep::default();
+        let restarted = run_stages(&cfg, &stages, Vec::new(), &keep).unwrap();
+        let continued = run_stages(&cfg, &two_stages(&cfg), Vec::new(), &()).unwrap();
+        assert_eq!(restarted[0], continued[0], "the first stage is the same");
+        assert_ne!(restarted[1], continued[1]);
+        // by hand: stage 1 plays a new strategy of the arm's settings with σ_init = 0.3,
+        // built at the centre stage 0 ended at, the run's generator going on
+        for arm in 0..2 {
+            for run in 0..3 {
+                let mut learner = cfg.learner(arm, run).unwrap();
+                let mut histories = Vec::new();
+                for (k, stage) in stages.iter().enumerate() {
+                    if k == 1 {
+                        let fresh = cfg.arms[arm].strategy.with_sigma_init(0.3, "s").unwrap();
+                        let env = stage.env.make().unwrap();
+                        let info = TaskInfo::of(env.as_ref());
+                        learner.strategy = fresh.build(learner.strategy.center(), &info).unwrap();
+                        assert_eq!(learner.strategy.stats().mean_sigma, Some(0.3));
+                    }
+                    learner.stage = k;
+                    learner.seeds = stage.seeds;
+                    let mut ev = SequentialEvaluator::new(&stage.env, &cfg.policy).unwrap();
+                    histories.push(train(&mut learner, &mut ev, &stage.train, &()).unwrap());
+                }
+                for (k, h) in histories.iter().enumerate() {
+                    assert_eq!(&restarted[k].runs[arm * 3 + run].history, h);
+                }
+            }
+        }
+        // resumed from the checkpoint between the stages (the restart still to come) and
+        // from one inside the restarted stage (its strategy has σ_init = 0.3): the same
+        let kept = keep.0.into_inner().unwrap();
+        let between = kept.iter().find(|c| c.stage == 1 && c.progress.is_none());
+        let inside = kept.iter().find(|c| c.stage == 1 && c.progress.is_some());
+        for c in [between.unwrap(), inside.unwrap()] {
+            let resume = Resume {
+                finished: Vec::new(),
+                checkpoints: vec![c.clone()],
+            };
+            let again = run_stages(&cfg, &stages, resume, &()).unwrap();
+            assert_eq!(again[1], restarted[1]);
+        }
+    }
+
     #[test]
     fn bad_stages_are_named_and_resume_needs_one_stage() {
         let cfg = config();
@@ -1054,6 +1154,12 @@ mod tests {
         let mut stages = two_stages(&cfg);
         stages[1].train.window = 0;
         assert_eq!(field_of(&stages, Vec::new()), "stages[1].window");
+        let mut stages = two_stages(&cfg);
+        stages[0].restart_sigma = Some(0.3);
+        assert_eq!(field_of(&stages, Vec::new()), "stages[0].restart_sigma");
+        let mut stages = two_stages(&cfg);
+        stages[1].restart_sigma = Some(-1.0);
+        assert_eq!(field_of(&stages, Vec::new()), "stages[1].restart_sigma");
         let full = run_experiment(&cfg, &()).unwrap();
         let stages = two_stages(&cfg);
         assert_eq!(field_of(&stages, vec![full.runs[0].clone()]), "finished");

@@ -275,6 +275,27 @@ impl StrategyConfig {
         ]
     }
 
+    /// The same settings with the initial exploration width `sigma_init` set to `sigma`,
+    /// checked; a `sigma` that is not finite and positive, and SPSA, which has no such
+    /// width, are errors naming `field`.
+    pub fn with_sigma_init(&self, sigma: f64, field: &str) -> Result<StrategyConfig> {
+        crate::error::check_positive(field, sigma)?;
+        let mut c = self.clone();
+        match &mut c {
+            StrategyConfig::Pgpe(c) => c.sigma_init = sigma,
+            StrategyConfig::Reinforce(c) => c.sigma_init = sigma,
+            StrategyConfig::Enac(c) => c.sigma_init = sigma,
+            StrategyConfig::Es(c) => c.sigma_init = sigma,
+            StrategyConfig::Snes(c) => c.sigma_init = sigma,
+            StrategyConfig::Cmaes(c) => c.sigma_init = sigma,
+            StrategyConfig::Spsa(_) => {
+                return Err(Error::invalid(field, "SPSA has no sigma_init to set"));
+            }
+        }
+        c.validate().map_err(|e| e.in_field(field))?;
+        Ok(c)
+    }
+
     /// The serde tag of the kind (`"pgpe"`).
     pub fn kind(&self) -> &'static str {
         match self {
@@ -332,5 +353,28 @@ impl StrategyConfig {
                 Box::new(CmaEs::new(c.clone(), init.to_vec()).map_err(|e| e.in_field("strategy"))?)
             }
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sigma_init_is_set_where_a_strategy_has_one_and_refused_for_spsa() {
+        for c in StrategyConfig::all_defaults() {
+            let set = c.with_sigma_init(0.25, "restart_sigma");
+            if c.kind() == "spsa" {
+                let err = set.unwrap_err().to_string();
+                assert!(err.contains("restart_sigma"), "{err}");
+                continue;
+            }
+            let set = set.unwrap();
+            assert_ne!(set, c, "{}", c.kind());
+            assert_eq!(set.with_sigma_init(1.0, "x").unwrap().kind(), c.kind());
+            for bad in [0.0, -1.0, f64::NAN] {
+                assert!(c.with_sigma_init(bad, "restart_sigma").is_err());
+            }
+        }
     }
 }
