@@ -281,6 +281,32 @@ fn without_key(table: &toml::Table, key: &str) -> Option<toml::Table> {
 mod tests {
     use super::*;
 
+    /// Every experiment file the repository ships reads and validates, its curriculum
+    /// too (a file nobody ran since a field changed would fail only in a user's hands).
+    #[test]
+    fn every_shipped_experiment_file_loads_and_validates() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../experiments");
+        let mut seen = 0;
+        for dir in [root.clone(), root.join("tuning")] {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.extension().is_none_or(|e| e != "toml") {
+                    continue;
+                }
+                let (cfg, curriculum) =
+                    load_experiment(&path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+                cfg.validate()
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                if let Some(c) = curriculum {
+                    c.stages(&cfg)
+                        .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                }
+                seen += 1;
+            }
+        }
+        assert!(seen > 20, "{seen} files");
+    }
+
     #[test]
     fn line_and_column() {
         assert_eq!(line_col("ab\ncd", 0), (1, 1));
