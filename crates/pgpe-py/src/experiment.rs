@@ -27,10 +27,17 @@ fn ser(e: serde_json::Error) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// The labels, curves and runs of `result` as one JSON object.
+/// The labels, curves (sampled and, with `eval_every`, evaluated) and runs of `result` as
+/// one JSON object.
 fn result_value(result: &ExperimentResult) -> PyResult<Value> {
     let curves: Vec<Value> = result
         .curves
+        .iter()
+        .map(serde_json::to_value)
+        .collect::<Result<_, _>>()
+        .map_err(ser)?;
+    let evaluated: Vec<Value> = result
+        .evaluated
         .iter()
         .map(serde_json::to_value)
         .collect::<Result<_, _>>()
@@ -41,7 +48,12 @@ fn result_value(result: &ExperimentResult) -> PyResult<Value> {
         .map(serde_json::to_value)
         .collect::<Result<_, _>>()
         .map_err(ser)?;
-    Ok(json!({ "labels": result.labels, "curves": curves, "runs": runs }))
+    Ok(json!({
+        "labels": result.labels,
+        "curves": curves,
+        "evaluated": evaluated,
+        "runs": runs,
+    }))
 }
 
 /// A curriculum as one JSON object: the labels, the curves of all phases end to end

@@ -40,6 +40,22 @@ def test_run_experiment_from_a_file_and_from_a_dict(tmp_path):
     assert (tmp_path / "out" / "curves.csv").exists()
 
 
+def test_evaluated_curves_come_back_with_eval_every():
+    plain = pgpe.run_experiment(TABLE, runs=2)
+    assert plain.evaluated == {}
+    r = pgpe.run_experiment(dict(TABLE, eval_every=100, eval_episodes=3), runs=2)
+    assert list(r.evaluated) == r.labels
+    for arm, label in enumerate(r.labels):
+        e = r.evaluated[label]
+        np.testing.assert_array_equal(e["episodes"], [0, 100, 200])
+        runs = [x for x in r.runs if x["arm"] == arm]
+        values = np.array([x["eval_values"] for x in runs])
+        assert values.shape == (2, 3)
+        np.testing.assert_allclose(e["mean"], values.mean(axis=0), rtol=1e-12)
+        # the sampled curves do not move when evaluations are added
+        np.testing.assert_array_equal(r.curves[label]["mean"], plain.curves[label]["mean"])
+
+
 def test_experiment_errors_name_the_field():
     with pytest.raises(ValueError, match="`runs`"):
         pgpe.run_experiment(dict(TABLE, runs="many"))

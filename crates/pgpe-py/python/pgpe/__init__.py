@@ -194,12 +194,16 @@ class CMAES(Strategy):
 
 class ExperimentResult:
     """What ``run_experiment`` returns: ``labels``; ``curves[label]`` with ``episodes``,
-    ``mean``, ``std`` (NumPy arrays) and ``runs``; ``runs``, a list of dicts (arm, run,
-    seed, ``grid``, ``values``, ``final_center`` as arrays, ``best_return``, ``episodes``)."""
+    ``mean``, ``std`` (NumPy arrays) and ``runs``; ``evaluated[label]``, the same for the
+    held-out evaluations of the centre when the experiment sets ``eval_every`` (empty
+    otherwise); ``runs``, a list of dicts (arm, run, seed, ``grid``, ``values``,
+    ``eval_grid``, ``eval_values``, ``final_center`` as arrays, ``best_return``,
+    ``episodes``)."""
 
     def __init__(self, data):
         self.labels = list(data["labels"])
         self.curves = {c["label"]: _curve(c) for c in data["curves"]}
+        self.evaluated = {c["label"]: _curve(c) for c in data.get("evaluated", [])}
         self.runs = []
         for r in data["runs"]:
             h = r["history"]
@@ -210,6 +214,8 @@ class ExperimentResult:
                     "seed": h["seed"],
                     "grid": np.asarray(h["grid"], dtype=np.int64),
                     "values": np.asarray(_floats(h["values"]), dtype=np.float64),
+                    "eval_grid": np.asarray(h.get("eval_grid", []), dtype=np.int64),
+                    "eval_values": np.asarray(_floats(h.get("eval_values", [])), dtype=np.float64),
                     "best_return": _floats([h["best_return"]])[0],
                     "episodes": h["episodes"],
                     "final_center": np.asarray(_floats(h["final_center"]), dtype=np.float64),
