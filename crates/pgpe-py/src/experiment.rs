@@ -16,7 +16,7 @@ use pgpe_envs::EnvConfig;
 use pgpe_envs::curriculum::{CurriculumConfig, CurriculumResult, run_curriculum};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
 use crate::{detached, to_py};
@@ -27,32 +27,23 @@ fn ser(e: serde_json::Error) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
+/// Each item as a JSON value.
+fn values<T: Serialize>(items: &[T]) -> PyResult<Vec<Value>> {
+    items
+        .iter()
+        .map(serde_json::to_value)
+        .collect::<Result<_, _>>()
+        .map_err(ser)
+}
+
 /// The labels, curves (sampled and, with `eval_every`, evaluated) and runs of `result` as
 /// one JSON object.
 fn result_value(result: &ExperimentResult) -> PyResult<Value> {
-    let curves: Vec<Value> = result
-        .curves
-        .iter()
-        .map(serde_json::to_value)
-        .collect::<Result<_, _>>()
-        .map_err(ser)?;
-    let evaluated: Vec<Value> = result
-        .evaluated
-        .iter()
-        .map(serde_json::to_value)
-        .collect::<Result<_, _>>()
-        .map_err(ser)?;
-    let runs: Vec<Value> = result
-        .runs
-        .iter()
-        .map(serde_json::to_value)
-        .collect::<Result<_, _>>()
-        .map_err(ser)?;
     Ok(json!({
         "labels": result.labels,
-        "curves": curves,
-        "evaluated": evaluated,
-        "runs": runs,
+        "curves": values(&result.curves)?,
+        "evaluated": values(&result.evaluated)?,
+        "runs": values(&result.runs)?,
     }))
 }
 
@@ -60,12 +51,7 @@ fn result_value(result: &ExperimentResult) -> PyResult<Value> {
 /// ([`CurriculumResult::combined_curves`], what `curves.csv` holds) and each phase's
 /// labels, curves, runs and success and held rates (per arm, in run order).
 fn curriculum_value(result: &CurriculumResult) -> PyResult<Value> {
-    let curves: Vec<Value> = result
-        .combined_curves()
-        .iter()
-        .map(serde_json::to_value)
-        .collect::<Result<_, _>>()
-        .map_err(ser)?;
+    let curves = values(&result.combined_curves())?;
     let phases: Vec<Value> = result
         .phases
         .iter()
