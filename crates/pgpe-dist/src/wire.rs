@@ -166,11 +166,8 @@ pub fn files_key(id: &TaskId) -> String {
 /// lengths), then the bytes of each file in turn.
 pub fn encode_files(files: &Files) -> Vec<u8> {
     let header: Vec<(&str, usize)> = files.iter().map(|(n, b)| (n.as_str(), b.len())).collect();
-    let json = serde_json::to_vec(&header).expect("names and lengths always serialise");
     let total: usize = files.iter().map(|(_, b)| b.len()).sum();
-    let mut out = Vec::with_capacity(4 + json.len() + total);
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(&json);
+    let mut out = with_header(&header, total);
     for (_, bytes) in files {
         out.extend_from_slice(bytes);
     }
@@ -179,17 +176,7 @@ pub fn encode_files(files: &Files) -> Vec<u8> {
 
 /// Reads files back; errors say what does not fit.
 pub fn decode_files(object: &[u8]) -> Result<Files, String> {
-    let len: [u8; 4] = object
-        .get(..4)
-        .and_then(|b| b.try_into().ok())
-        .ok_or("an object shorter than its length field")?;
-    let len = u32::from_le_bytes(len) as usize;
-    let json = object
-        .get(4..4 + len)
-        .ok_or_else(|| format!("a header of {len} bytes in an object of {}", object.len()))?;
-    let header: Vec<(String, usize)> =
-        serde_json::from_slice(json).map_err(|e| format!("header: {e}"))?;
-    let mut rest = &object[4 + len..];
+    let (header, mut rest): (Vec<(String, usize)>, _) = split_header(object)?;
     let mut files = Vec::with_capacity(header.len());
     for (name, n) in header {
         if n > rest.len() {
@@ -226,12 +213,33 @@ pub fn setup_key(json: &[u8]) -> String {
     format!("setup-{h:016x}")
 }
 
-/// A frame: the header's JSON length (u32 LE), the header, the values (f64 LE).
-pub fn encode<H: Serialize>(header: &H, values: &[f64]) -> Vec<u8> {
+/// A buffer holding the header's JSON length (u32 LE) and the JSON, with room for
+/// `body` more bytes.
+fn with_header<H: Serialize>(header: &H, body: usize) -> Vec<u8> {
     let json = serde_json::to_vec(header).expect("a header always serialises");
-    let mut out = Vec::with_capacity(4 + json.len() + 8 * values.len());
+    let mut out = Vec::with_capacity(4 + json.len() + body);
     out.extend_from_slice(&(json.len() as u32).to_le_bytes());
     out.extend_from_slice(&json);
+    out
+}
+
+/// The header read from the front of `bytes` ([`with_header`]) and the bytes after it.
+fn split_header<H: DeserializeOwned>(bytes: &[u8]) -> Result<(H, &[u8]), String> {
+    let len: [u8; 4] = bytes
+        .get(..4)
+        .and_then(|b| b.try_into().ok())
+        .ok_or("a frame shorter than its length field")?;
+    let len = u32::from_le_bytes(len) as usize;
+    let json = bytes
+        .get(4..4 + len)
+        .ok_or_else(|| format!("a header of {len} bytes in a frame of {}", bytes.len()))?;
+    let header = serde_json::from_slice(json).map_err(|e| format!("header: {e}"))?;
+    Ok((header, &bytes[4 + len..]))
+}
+
+/// A frame: the header's JSON length (u32 LE), the header, the values (f64 LE).
+pub fn encode<H: Serialize>(header: &H, values: &[f64]) -> Vec<u8> {
+    let mut out = with_header(header, 8 * values.len());
     for v in values {
         out.extend_from_slice(&v.to_le_bytes());
     }
@@ -240,16 +248,7 @@ pub fn encode<H: Serialize>(header: &H, values: &[f64]) -> Vec<u8> {
 
 /// Reads a frame back: its header and values. Errors say what does not fit.
 pub fn decode<H: DeserializeOwned>(frame: &[u8]) -> Result<(H, Vec<f64>), String> {
-    let len: [u8; 4] = frame
-        .get(..4)
-        .and_then(|b| b.try_into().ok())
-        .ok_or("a frame shorter than its length field")?;
-    let len = u32::from_le_bytes(len) as usize;
-    let json = frame
-        .get(4..4 + len)
-        .ok_or_else(|| format!("a header of {len} bytes in a frame of {}", frame.len()))?;
-    let header = serde_json::from_slice(json).map_err(|e| format!("header: {e}"))?;
-    let rest = &frame[4 + len..];
+    let (header, rest) = split_header(frame)?;
     if !rest.len().is_multiple_of(8) {
         return Err(format!(
             "{} value bytes, not a whole number of f64",

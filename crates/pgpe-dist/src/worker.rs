@@ -295,27 +295,37 @@ where
                 Pulled::Nothing => continue,
                 Pulled::Lost => break,
             };
-            match play(
+            let played = play(
                 &shared,
                 &message.payload,
                 &mut evaluator,
                 &message,
                 ack_wait,
             )
-            .await
-            {
-                Ok((subject, frame)) => {
-                    publish(&shared.js, subject, frame).await;
-                    let _ = message.ack().await;
-                }
-                Err(why) => {
-                    // a task no worker can play: say so and drop it
-                    shared.note(Note::Say(format!("dropped a task: {why}")));
-                    let _ = message.ack_with(AckKind::Term).await;
-                }
-            }
+            .await;
+            answer(&shared, &message, played, "a task").await;
         }
         tokio::time::sleep(Duration::from_millis(500)).await;
+    }
+}
+
+/// After playing `message`: publishes its reply (the reply's subject and frame) and then
+/// acknowledges it, or, for `what` no worker can play, says so and drops it.
+async fn answer<E>(
+    shared: &Shared<E>,
+    message: &jetstream::Message,
+    played: std::result::Result<(String, Vec<u8>), String>,
+    what: &str,
+) {
+    match played {
+        Ok((subject, frame)) => {
+            publish(&shared.js, subject, frame).await;
+            let _ = message.ack().await;
+        }
+        Err(why) => {
+            shared.note(Note::Say(format!("dropped {what}: {why}")));
+            let _ = message.ack_with(AckKind::Term).await;
+        }
     }
 }
 
@@ -375,16 +385,9 @@ async fn job_slot<E>(shared: Arc<Shared<E>>, runner: JobRunner) {
                     runner.kind
                 )));
             }
-            match play_job(&shared, runner, &message, ack_wait).await {
-                Ok((subject, frame)) => {
-                    publish(&shared.js, subject, frame).await;
-                    let _ = message.ack().await;
-                }
-                Err(why) => {
-                    shared.note(Note::Say(format!("dropped a {} job: {why}", runner.kind)));
-                    let _ = message.ack_with(AckKind::Term).await;
-                }
-            }
+            let played = play_job(&shared, runner, &message, ack_wait).await;
+            let what = format!("a {} job", runner.kind);
+            answer(&shared, &message, played, &what).await;
         }
         tokio::time::sleep(Duration::from_millis(500)).await;
     }
@@ -398,8 +401,7 @@ async fn play_job<E>(
     message: &jetstream::Message,
     ack_wait: Duration,
 ) -> std::result::Result<(String, Vec<u8>), String> {
-    let (task, _): (JobTask, Vec<f64>) = wire::decode(&message.payload)?;
-    let spec = task.spec.clone();
+    let (JobTask { id, reply_to, spec }, _): (JobTask, Vec<f64>) = wire::decode(&message.payload)?;
     let playing = tokio::task::spawn_blocking(move || (runner.run)(&spec));
     // a job that panicked is answered too: the coordinator stops with the reason
     let played = in_progress(playing, message, ack_wait)
@@ -407,7 +409,7 @@ async fn play_job<E>(
         .and_then(|r| r);
     let outcome = match played {
         Ok(files) => {
-            let key = wire::files_key(&task.id);
+            let key = wire::files_key(&id);
             let object = wire::encode_files(&files);
             store(&shared.js, &key, &object).await;
             Ok(key)
@@ -415,11 +417,11 @@ async fn play_job<E>(
         Err(why) => Err(why),
     };
     let reply = JobReply {
-        id: task.id,
+        id,
         worker: shared.name.clone(),
         outcome,
     };
-    Ok((task.reply_to, wire::encode(&reply, &[])))
+    Ok((reply_to, wire::encode(&reply, &[])))
 }
 
 /// Stores an object, retrying while the server is away (as [`publish`]).

@@ -252,6 +252,13 @@ mod imp {
     use pgpe_bbob::run::{Job, job_files, write_job};
     use pgpe_dist::wire::Files;
 
+    /// The one-line error a child process of this binary ended with (its last stderr
+    /// line without `error: `), or `otherwise`.
+    fn last_error(stderr: &str, otherwise: &str) -> String {
+        let line = stderr.lines().last().unwrap_or(otherwise);
+        line.trim_start_matches("error: ").to_string()
+    }
+
     /// The bbob jobs a `pgpe worker` plays.
     pub fn job_runners() -> Vec<JobRunner> {
         vec![JobRunner {
@@ -298,9 +305,10 @@ mod imp {
         }
         let o = cmd.output().map_err(|e| format!("starting a job: {e}"))?;
         if !o.status.success() {
-            let err = String::from_utf8_lossy(&o.stderr);
-            let line = err.lines().last().unwrap_or("the job failed");
-            return Err(line.trim_start_matches("error: ").to_string());
+            return Err(last_error(
+                &String::from_utf8_lossy(&o.stderr),
+                "the job failed",
+            ));
         }
         job_files(&out, &parsed.config, &job).map_err(|e| e.to_string())
     }
@@ -403,12 +411,7 @@ mod imp {
                 for (child, err) in children.iter_mut().zip(errors) {
                     let status = child.wait().context("waiting for a worker")?;
                     if !status.success() {
-                        let line = err
-                            .lines()
-                            .last()
-                            .unwrap_or("a worker failed")
-                            .trim_start_matches("error: ");
-                        bail!("{line}");
+                        bail!("{}", last_error(&err, "a worker failed"));
                     }
                 }
                 Ok(())
