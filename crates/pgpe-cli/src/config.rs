@@ -6,9 +6,8 @@ use std::path::Path;
 use anyhow::{Context, Result, anyhow, bail};
 use pgpe::experiment::ExperimentConfig;
 use pgpe_envs::EnvConfig;
-use pgpe_envs::curriculum::CurriculumConfig;
+use pgpe_envs::curriculum::{CurriculumConfig, parse_experiment_toml};
 use serde::Deserialize;
-use toml::de::{DeTable, Deserializer, ValueDeserializer};
 
 /// An experiment over the benchmark environments.
 pub type Experiment = ExperimentConfig<EnvConfig>;
@@ -61,16 +60,7 @@ pub fn load_experiment(path: &Path) -> Result<(Experiment, Option<CurriculumConf
 
 /// [`load_experiment`] on text; errors keep the line and column in `text`.
 fn parse_experiment(text: &str, path: &Path) -> Result<(Experiment, Option<CurriculumConfig>)> {
-    let mut root = DeTable::parse(text).map_err(|e| one_line(&e, text, path, None))?;
-    let curriculum = root
-        .get_mut()
-        .remove("curriculum")
-        .map(|value| CurriculumConfig::deserialize(ValueDeserializer::from(value)))
-        .transpose()
-        .map_err(|e| one_line(&e, text, path, Some("curriculum")))?;
-    let cfg = Experiment::deserialize(Deserializer::from(root))
-        .map_err(|e| one_line(&e, text, path, None))?;
-    Ok((cfg, curriculum))
+    parse_experiment_toml(text).map_err(|e| one_line(&e.error, text, path, e.table))
 }
 
 const TOP_LEVEL: [&str; 6] = [

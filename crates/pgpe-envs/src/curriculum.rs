@@ -677,10 +677,18 @@ impl Observer for Report {
 pub struct CurriculumFailure {
     /// What stopped it (the first error of the phase in (arm, run) order).
     pub error: Error,
-    /// The phase that failed, as an index into the curriculum's phases.
-    pub stage: usize,
+    /// The phase that failed, as an index into the curriculum's phases; `None` when the
+    /// curriculum stopped before its first phase began (a bad phase, a locked folder).
+    pub stage: Option<usize>,
     /// The phases that finished before it.
     pub result: CurriculumResult,
+}
+
+impl CurriculumFailure {
+    /// The `env.phase` that failed (1–4), if a phase had begun.
+    pub fn phase(&self) -> Option<u8> {
+        self.stage.map(|k| self.result.curriculum.phases[k])
+    }
 }
 
 /// Runs every phase of `curriculum` on `cfg` on the current rayon pool (see the
@@ -706,7 +714,7 @@ pub fn run_curriculum(
     let fail = |error, result| {
         Box::new(CurriculumFailure {
             error,
-            stage: 0,
+            stage: None,
             result,
         })
     };
@@ -768,7 +776,7 @@ pub fn run_curriculum(
             let ExperimentFailure { error, stage, .. } = *f;
             Err(Box::new(CurriculumFailure {
                 error,
-                stage,
+                stage: Some(stage),
                 result,
             }))
         }
@@ -790,6 +798,38 @@ fn identity(cfg: &ExperimentConfig<EnvConfig>, curriculum: &CurriculumConfig) ->
 /// last generation of a phase may overshoot it by less than one population).
 pub fn total_episodes(cfg: &ExperimentConfig<EnvConfig>, curriculum: &CurriculumConfig) -> u64 {
     (cfg.arms.len() * cfg.runs) as u64 * curriculum.phases.len() as u64 * cfg.episodes
+}
+
+/// Why an experiment's TOML text could not be read: the parser's error, and the table it
+/// arose in when that was `[curriculum]` (its span points into the whole text).
+#[derive(Debug)]
+pub struct TomlError {
+    /// The parser's error.
+    pub error: toml::de::Error,
+    /// `Some("curriculum")` when the error is inside the `[curriculum]` table.
+    pub table: Option<&'static str>,
+}
+
+/// The experiment in the TOML `text` (not yet validated) and its `[curriculum]` table, if
+/// any, taken out first because the experiment itself rejects unknown keys. The one reader
+/// of experiment files: `pgpe run` and Python's `run_experiment` both call it.
+pub fn parse_experiment_toml(
+    text: &str,
+) -> std::result::Result<(ExperimentConfig<EnvConfig>, Option<CurriculumConfig>), TomlError> {
+    use toml::de::{DeTable, Deserializer, ValueDeserializer};
+    let whole = |error| TomlError { error, table: None };
+    let mut root = DeTable::parse(text).map_err(whole)?;
+    let curriculum = root
+        .get_mut()
+        .remove("curriculum")
+        .map(|value| CurriculumConfig::deserialize(ValueDeserializer::from(value)))
+        .transpose()
+        .map_err(|error| TomlError {
+            error,
+            table: Some("curriculum"),
+        })?;
+    let cfg = ExperimentConfig::deserialize(Deserializer::from(root)).map_err(whole)?;
+    Ok((cfg, curriculum))
 }
 
 #[cfg(test)]
@@ -1086,7 +1126,7 @@ mod tests {
             let kill = KillAt(n, 0.into());
             let failed = run_curriculum(&cfg, &c, Some(dir.path()), Start::Fresh, &kill);
             let failed = failed.unwrap_err();
-            assert_eq!(failed.stage, usize::from(n > 4), "kill at {n}");
+            assert_eq!(failed.stage, Some(usize::from(n > 4)), "kill at {n}");
             // forgetting --resume keeps the checkpoints
             let fresh = run_curriculum(&cfg, &c, Some(dir.path()), Start::Fresh, &());
             assert!(fresh.unwrap_err().error.to_string().contains("checkpoints"));

@@ -13,13 +13,15 @@ use std::path::PathBuf;
 use pgpe::experiment::{ExperimentConfig, ExperimentResult, run_experiment};
 use pgpe::output::{Start, run_in_folder};
 use pgpe_envs::EnvConfig;
-use pgpe_envs::curriculum::{CurriculumConfig, CurriculumResult, run_curriculum};
+use pgpe_envs::curriculum::{
+    CurriculumConfig, CurriculumResult, parse_experiment_toml, run_curriculum,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use serde_json::{Map, Value, json};
 
-use crate::{detached, to_py};
+use crate::{detached, to_py, to_py_at};
 
 type Experiment = ExperimentConfig<EnvConfig>;
 
@@ -67,30 +69,17 @@ fn curriculum_value(result: &CurriculumResult) -> PyResult<Value> {
     Ok(json!({ "labels": result.labels, "curves": curves, "phases": phases }))
 }
 
-/// A TOML error as one line, with the line of `text` it points at; inside `table`
-/// (`curriculum`) naming that table.
-fn toml_error(mut e: toml::de::Error, text: &str, table: Option<&str>) -> PyErr {
-    e.set_input(Some(text));
-    let msg = e.to_string().trim().replace('\n', " ");
-    PyValueError::new_err(match table {
-        Some(t) => format!("invalid value for `{t}`: {msg}"),
-        None => msg,
-    })
-}
-
-/// The experiment in the TOML `text` and its `[curriculum]` table, if any.
+/// The experiment in the TOML `text` and its `[curriculum]` table, if any; errors name the
+/// field (`invalid value for `curriculum`: …` inside that table).
 fn read_toml(text: &str) -> PyResult<(Experiment, Option<CurriculumConfig>)> {
-    use toml::de::{DeTable, Deserializer, ValueDeserializer};
-    let mut root = DeTable::parse(text).map_err(|e| toml_error(e, text, None))?;
-    let curriculum = root
-        .get_mut()
-        .remove("curriculum")
-        .map(|value| CurriculumConfig::deserialize(ValueDeserializer::from(value)))
-        .transpose()
-        .map_err(|e| toml_error(e, text, Some("curriculum")))?;
-    let cfg =
-        Experiment::deserialize(Deserializer::from(root)).map_err(|e| toml_error(e, text, None))?;
-    Ok((cfg, curriculum))
+    parse_experiment_toml(text).map_err(|mut e| {
+        e.error.set_input(Some(text));
+        let msg = e.error.to_string().trim().replace('\n', " ");
+        PyValueError::new_err(match e.table {
+            Some(t) => format!("invalid value for `{t}`: {msg}"),
+            None => msg,
+        })
+    })
 }
 
 /// The experiment in the JSON object `text` and its `curriculum` object, if any; errors
@@ -146,8 +135,12 @@ pub(crate) fn run_experiment_text(
     let value = match curriculum {
         Some(c) => {
             let result = detached(py, || {
-                run_curriculum(&cfg, &c, out.as_deref(), Start::Fresh, &())
-                    .map_err(|f| to_py(f.error))
+                run_curriculum(&cfg, &c, out.as_deref(), Start::Fresh, &()).map_err(|f| {
+                    match f.phase() {
+                        Some(p) => to_py_at(&format!("phase {p}"), f.error),
+                        None => to_py(f.error),
+                    }
+                })
             })?;
             curriculum_value(&result)?
         }

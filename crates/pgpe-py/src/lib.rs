@@ -27,8 +27,20 @@ use pyo3::prelude::*;
 /// A library error as the Python exception that fits it: invalid settings and bad
 /// arguments as `ValueError`, files as `OSError`, the rest as `RuntimeError`.
 pub(crate) fn to_py(e: pgpe::Error) -> PyErr {
+    let msg = e.to_string();
+    exception(&e, msg)
+}
+
+/// [`to_py`] with the message prefixed by where it happened (`phase 2: …`).
+pub(crate) fn to_py_at(context: &str, e: pgpe::Error) -> PyErr {
+    let msg = format!("{context}: {e}");
+    exception(&e, msg)
+}
+
+/// The Python exception class for `e`, carrying `msg`.
+fn exception(e: &pgpe::Error, msg: String) -> PyErr {
     use pgpe::Error as E;
-    match &e {
+    match e {
         E::InvalidConfig { .. }
         | E::BatchMismatch { .. }
         | E::NonFiniteReturn { .. }
@@ -36,9 +48,9 @@ pub(crate) fn to_py(e: pgpe::Error) -> PyErr {
         | E::ScoreMismatch { .. }
         | E::NonFiniteScore { .. }
         | E::Arm { .. }
-        | E::Parse { .. } => PyValueError::new_err(e.to_string()),
-        E::Io { .. } => PyOSError::new_err(e.to_string()),
-        _ => PyRuntimeError::new_err(e.to_string()),
+        | E::Parse { .. } => PyValueError::new_err(msg),
+        E::Io { .. } => PyOSError::new_err(msg),
+        _ => PyRuntimeError::new_err(msg),
     }
 }
 

@@ -130,6 +130,17 @@ def test_a_curriculum_runs_as_pgpe_run_does(tmp_path, pgpe_cli):
         np.testing.assert_array_equal(p.runs[1]["final_center"], q.runs[1]["final_center"])
 
 
+def test_a_failed_phase_is_named_and_the_phases_before_it_are_kept(tmp_path):
+    file = tmp_path / "tiny.toml"
+    file.write_text(CURRICULUM)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "phase2").write_text("in the way\n")  # phase 2's folder cannot be made
+    with pytest.raises(OSError, match=r"^phase 2: .*phase2"):
+        pgpe.run_experiment(file, out=out)
+    assert (out / "phase1" / "curves.csv").is_file()
+
+
 def test_curriculum_errors_name_the_field(tmp_path):
     def toml(text):
         path = tmp_path / "c.toml"

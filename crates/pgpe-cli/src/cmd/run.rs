@@ -225,11 +225,14 @@ fn curriculum_run(
     })?;
     bar.finish_and_clear();
     let result = outcome.map_err(|f| {
-        let phase = c.phases[f.stage];
-        anyhow::Error::new(f.error).context(format!(
-            "{file} phase {phase} (finished phases and runs kept in {})",
-            out.display()
-        ))
+        let context = match f.phase() {
+            Some(phase) => format!(
+                "{file} phase {phase} (finished phases and runs kept in {})",
+                out.display()
+            ),
+            None => file.to_string(),
+        };
+        anyhow::Error::new(f.error).context(context)
     })?;
     if !args.quiet {
         out!("{}", result.success_markdown());
