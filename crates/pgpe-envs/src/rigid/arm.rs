@@ -48,7 +48,7 @@
 //! | 24, 25 | hand pressure: contact normal force on the fixed and on the hinged finger / 10 |
 //! | 26–28 | hand orientation ([`Scene::orientation`] of the palm) / π |
 //! | 29–31 | hand position: the grip point (between the finger centres) − shoulder, / 10 |
-//! | 32–34 | object position: its centre − shoulder, / 10 |
+//! | 32–34 | object position: its centre − shoulder, / 10 (`object_observation = "region"`: x and z scaled to ±1 over the placement region, y its rise) |
 //!
 //! ## Reward, success, phases (ours: the paper gives none of them)
 //!
@@ -168,6 +168,31 @@ pub struct GraspConfig {
     /// [`Gripper::Reflex`] closes when the grip point is nearer than this to the object's
     /// centre (default: 0.75 units).
     pub reflex_distance: f64,
+    /// How observations 32–34 give the object's position (default: from the shoulder /
+    /// 10, [`ObjectObservation::Shoulder`]).
+    #[serde(skip_serializing_if = "ObjectObservation::is_shoulder")]
+    pub object_observation: ObjectObservation,
+}
+
+/// How observations 32–34 give the object's position.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ObjectObservation {
+    /// (centre − [`SHOULDER`]) / 10, as the hand's position (default). Over the placement
+    /// [`REGION`] (2 × 1.2 units) x and z then vary by only 0.2 and 0.12.
+    #[default]
+    Shoulder,
+    /// Scaled to the placement region: 2(p − lo)/(hi − lo) − 1 for x and z, so ±1 at the
+    /// [`REGION`]'s edges, and for y the rise above the object's start (0 on the table).
+    Region,
+}
+
+impl ObjectObservation {
+    /// Whether this is the default (left out of written settings, so that the files of
+    /// experiments that do not set it keep their bytes and older folders resume).
+    fn is_shoulder(&self) -> bool {
+        *self == ObjectObservation::Shoulder
+    }
 }
 
 /// Who drives the gripper joint.
@@ -190,6 +215,7 @@ impl Default for GraspConfig {
             friction: 1.0,
             gripper: Gripper::Learned,
             reflex_distance: 0.75,
+            object_observation: ObjectObservation::Shoulder,
         }
     }
 }
@@ -463,6 +489,12 @@ impl Grasp {
             obs[29 + k] = (g[k] - SHOULDER[k]) / 10.0;
             obs[32 + k] = (p[k] - SHOULDER[k]) / 10.0;
         }
+        if self.config.object_observation == ObjectObservation::Region {
+            for (k, [lo, hi]) in [(0, REGION[0]), (2, REGION[1])] {
+                obs[32 + k] = 2.0 * (p[k] - lo) / (hi - lo) - 1.0;
+            }
+            obs[33] = p[1] - self.object_start[1];
+        }
     }
 }
 
@@ -639,6 +671,56 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("env.reflex_distance")
+        );
+    }
+
+    #[test]
+    fn the_region_scaling_spans_the_placement_region_and_changes_nothing_else() {
+        let make = |object_observation| {
+            Grasp::new(GraspConfig {
+                phase: 4,
+                object_observation,
+                ..GraspConfig::default()
+            })
+            .unwrap()
+        };
+        let (mut paper, mut region) = (
+            make(ObjectObservation::Shoulder),
+            make(ObjectObservation::Region),
+        );
+        let (mut a, mut b) = ([0.0; OBS_DIM], [0.0; OBS_DIM]);
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for seed in 0..200 {
+            paper.reset(Some(seed), &mut a);
+            region.reset(Some(seed), &mut b);
+            assert_eq!(a[..32], b[..32], "seed {seed}");
+            assert_eq!(b[33], 0.0, "the object rests where it started");
+            for (i, k) in [32, 34].into_iter().enumerate() {
+                assert!((-1.0..=1.0).contains(&b[k]), "seed {seed}: {}", b[k]);
+                lo[i] = lo[i].min(b[k]);
+                hi[i] = hi[i].max(b[k]);
+                // the same position: the shoulder reading, mapped by hand
+                let [l, h] = REGION[i];
+                let x = a[k] * 10.0 + SHOULDER[k - 32];
+                assert!((b[k] - (2.0 * (x - l) / (h - l) - 1.0)).abs() < 1e-12);
+            }
+        }
+        // uniform over the region: 200 draws come near both edges on both axes, where the
+        // shoulder reading moves by only 0.2 (x) and 0.12 (z)
+        for i in 0..2 {
+            assert!(
+                lo[i] < -0.9 && hi[i] > 0.9,
+                "axis {i}: {} to {}",
+                lo[i],
+                hi[i]
+            );
+        }
+        let phase1 = ObjectObservation::default();
+        assert_eq!(phase1, ObjectObservation::Shoulder);
+        let toml = toml::to_string(&GraspConfig::default()).unwrap();
+        assert!(
+            !toml.contains("object_observation"),
+            "the default is not written"
         );
     }
 }
