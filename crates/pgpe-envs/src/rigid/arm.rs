@@ -193,6 +193,21 @@ impl ObjectObservation {
     fn is_shoulder(&self) -> bool {
         *self == ObjectObservation::Shoulder
     }
+
+    /// Observations 32–34 for the object's centre `p`, which started at `start`.
+    fn read(self, p: [f64; 3], start: [f64; 3]) -> [f64; 3] {
+        match self {
+            ObjectObservation::Shoulder => [0, 1, 2].map(|k| (p[k] - SHOULDER[k]) / 10.0),
+            ObjectObservation::Region => {
+                let scaled = |x: f64, [lo, hi]: [f64; 2]| 2.0 * (x - lo) / (hi - lo) - 1.0;
+                [
+                    scaled(p[0], REGION[0]),
+                    p[1] - start[1],
+                    scaled(p[2], REGION[1]),
+                ]
+            }
+        }
+    }
 }
 
 /// Who drives the gripper joint.
@@ -487,14 +502,9 @@ impl Grasp {
         for k in 0..3 {
             obs[26 + k] = o[k] / std::f64::consts::PI;
             obs[29 + k] = (g[k] - SHOULDER[k]) / 10.0;
-            obs[32 + k] = (p[k] - SHOULDER[k]) / 10.0;
         }
-        if self.config.object_observation == ObjectObservation::Region {
-            for (k, [lo, hi]) in [(0, REGION[0]), (2, REGION[1])] {
-                obs[32 + k] = 2.0 * (p[k] - lo) / (hi - lo) - 1.0;
-            }
-            obs[33] = p[1] - self.object_start[1];
-        }
+        let object = self.config.object_observation.read(p, self.object_start);
+        obs[32..35].copy_from_slice(&object);
     }
 }
 
@@ -715,8 +725,7 @@ mod tests {
                 hi[i]
             );
         }
-        let phase1 = ObjectObservation::default();
-        assert_eq!(phase1, ObjectObservation::Shoulder);
+        assert_eq!(ObjectObservation::default(), ObjectObservation::Shoulder);
         let toml = toml::to_string(&GraspConfig::default()).unwrap();
         assert!(
             !toml.contains("object_observation"),
